@@ -1,0 +1,65 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
+
+import os
+from typing import Callable, List, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+
+def default_to_localhost() -> None:
+    """Keep DDS discovery on this machine unless the user chose otherwise.
+
+    Left at its default, discovery multicasts on every interface. A cell whose nodes run on one
+    computer needs no more than localhost; set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET to reach
+    other machines.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
+    """Initialise rclpy, spin the node built by ``make_node`` until shutdown, clean up.
+
+    The executor is multithreaded so that a node's slow callbacks (inference, arm motion) in
+    their own callback groups never stall its subscriptions or its stop service.
+
+    Errors raised while building the node (a port or a source that cannot be opened, bad
+    parameters) are reported on one line and turned into exit status 1, not a traceback.
+    """
+    default_to_localhost()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        executor = MultiThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except StartupError as error:
+        print('error: %s' % error, flush=True)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+class StartupError(RuntimeError):
+    """A node cannot start; the message says what is wrong and what to do."""

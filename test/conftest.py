@@ -1,0 +1,72 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Shared fixtures: every test run gets its own ROS domain, and discovery stays on localhost."""
+
+import os
+import time
+from typing import Callable, Iterator
+
+import pytest
+
+# Set at import, before any test initialises rclpy or starts a node subprocess (which inherits
+# the environment). Left at its default, DDS discovery would multicast on the network.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+
+
+@pytest.fixture
+def ros_context() -> Iterator[object]:
+    """Yield a fresh rclpy context, initialised for this test and shut down after it."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
+
+
+@pytest.fixture
+def executor(ros_context: object) -> Iterator[object]:
+    """Yield a multithreaded executor bound to this test's context."""
+    from rclpy.executors import MultiThreadedExecutor
+
+    executor = MultiThreadedExecutor(context=ros_context)
+    try:
+        yield executor
+    finally:
+        for node in list(executor.get_nodes()):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+
+
+@pytest.fixture
+def spin_until(executor: object) -> Callable[[Callable[[], bool], float], bool]:
+    """Return ``wait(condition, timeout)``: spin the executor until the condition holds.
+
+    It returns whether the condition held before ``timeout`` seconds passed.
+    """
+    def wait(condition: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        return condition()
+
+    return wait
