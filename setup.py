@@ -31,7 +31,7 @@ EXECUTABLES = [
     ('demo', 'pointing_teach.nodes.demo:main'),
     ('train', 'pointing_teach.vision.train:main'),
     ('evaluate', 'pointing_teach.vision.evaluate:main'),
-    ('benchmark', 'pointing_teach.vision.benchmark:main'),
+    ('benchmark', 'pointing_teach.benchmarks.cli:main'),
 ]
 
 ROS_WHEELS = ['ros-jazzy-rclpy[fastrtps]>=7.1', 'ros-jazzy-common-interfaces>=5.3']
