@@ -1,0 +1,134 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``camera`` node: frames from a device, video, folder, image or test pattern on image_raw."""
+
+from typing import List, Optional
+
+import cv2
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+
+from pointing_teach.capture import open_source, resize, SourceError
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.runtime import run_node, StartupError
+
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+ENCODINGS = ('bgr8', 'rgb8')
+
+
+class CameraNode(Node):
+    """Publish frames of one source on ``image_raw``, stamped at capture."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('camera', **kwargs)
+        fixed = {'read_only': True}
+        self.declare_parameter('source', 'synthetic', ParameterDescriptor(
+            description="A device index ('0'), a device path (/dev/video0), a video file, a "
+                        "folder of images (name order), an image file, or 'synthetic'", **fixed))
+        self.declare_parameter('width', 0, ParameterDescriptor(
+            description='Output width in px (0 = the source width; with only height set, '
+                        'keeps the aspect ratio)', **fixed))
+        self.declare_parameter('height', 0, ParameterDescriptor(
+            description='Output height in px (0 = the source height)', **fixed))
+        self.declare_parameter('fps', 30.0, ParameterDescriptor(
+            description='Publishing rate in Hz (a device delivers at most its own rate)', **fixed))
+        self.declare_parameter('frame_id', 'camera_optical', ParameterDescriptor(
+            description='frame_id of the published images'))
+        self.declare_parameter('loop', True, ParameterDescriptor(
+            description='At the end of a video, folder or image: start again (true) or stop '
+                        'the node (false)'))
+        self.declare_parameter('encoding', 'bgr8', ParameterDescriptor(
+            description='Published encoding: bgr8 or rgb8', **fixed))
+        self.declare_parameter('reliability', 'reliable', ParameterDescriptor(
+            description='QoS reliability of image_raw: reliable or best_effort', **fixed))
+        self.declare_parameter('queue_depth', 2, ParameterDescriptor(
+            description='QoS history depth of image_raw', **fixed))
+        self.declare_parameter('open_retry_s', 5.0, ParameterDescriptor(
+            description='How long to keep retrying to open a device before giving up', **fixed))
+
+        encoding = self._string('encoding')
+        reliability = self._string('reliability')
+        fps = self.get_parameter('fps').value
+        if encoding not in ENCODINGS:
+            raise StartupError('encoding must be one of %s, not %r' % (ENCODINGS, encoding))
+        if reliability not in RELIABILITY:
+            raise StartupError(
+                'reliability must be reliable or best_effort, not %r' % reliability)
+        if not fps > 0:
+            raise StartupError('fps must be positive, not %r' % fps)
+        self._encoding = encoding
+        self._size = (self.get_parameter('width').value, self.get_parameter('height').value)
+        try:
+            self._source = open_source(
+                self._string('source'), *self._size,
+                retry_s=self.get_parameter('open_retry_s').value,
+                warn=self.get_logger().warning)
+        except SourceError as error:
+            raise StartupError(str(error)) from None
+        self.add_on_set_parameters_callback(self._check_parameters)
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                         depth=self.get_parameter('queue_depth').value,
+                         reliability=RELIABILITY[reliability])
+        self._publisher = self.create_publisher(Image, 'image_raw', qos)
+        self._timer = self.create_timer(1.0 / fps, self._publish_frame)
+        self.frames_published = 0
+        self.finished = False
+        self.get_logger().info('publishing %s on %s at %.1f Hz' % (
+            self._source.description, self._publisher.topic_name, fps))
+
+    def _string(self, name: str) -> str:
+        return str(self.get_parameter(name).value)
+
+    def _check_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'frame_id' and not str(parameter.value):
+                return SetParametersResult(successful=False, reason='frame_id must not be empty')
+        return SetParametersResult(successful=True)
+
+    def _publish_frame(self) -> None:
+        frame = self._source.read()
+        if frame is None and self.get_parameter('loop').value:
+            self._source.rewind()
+            frame = self._source.read()
+        if frame is None:
+            self._timer.cancel()
+            self.finished = True
+            self.get_logger().info('end of %s: stopping' % self._source.description)
+            self.context.try_shutdown()
+            return
+        stamp = self.get_clock().now().to_msg()
+        frame = resize(frame, *self._size)
+        if self._encoding == 'rgb8':
+            frame = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+        msg = array_to_image(frame, self._encoding)
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._string('frame_id')
+        self._publisher.publish(msg)
+        self.frames_published += 1
+
+    def destroy_node(self) -> None:
+        """Release the source with the node."""
+        self._source.close()
+        super().destroy_node()
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the camera node."""
+    return run_node(CameraNode, args)

@@ -1,0 +1,110 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The camera node over rclpy: what it publishes is what the source holds."""
+
+import cv2
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Image
+
+from pointing_teach.nodes.camera_node import CameraNode
+from pointing_teach.nodes.image_codec import image_to_array
+from pointing_teach.nodes.runtime import StartupError
+
+
+def _frames(count: int):
+    rng = np.random.default_rng(11)
+    return [rng.integers(0, 256, (24, 32, 3), dtype=np.uint8) for _ in range(count)]
+
+
+def _camera(ros_context, executor, **parameters) -> CameraNode:
+    overrides = [Parameter(name, value=value) for name, value in parameters.items()]
+    node = CameraNode(context=ros_context, parameter_overrides=overrides)
+    executor.add_node(node)
+    return node
+
+
+def _receiver(ros_context, executor):
+    import rclpy
+
+    node = rclpy.create_node('receiver', context=ros_context)
+    received = []
+    node.create_subscription(Image, 'image_raw', received.append, qos_profile_sensor_data)
+    executor.add_node(node)
+    return received
+
+
+def test_video_file_frames_arrive_pixel_exact(tmp_path, ros_context, executor, spin_until):
+    path = str(tmp_path / 'clip.avi')
+    frames = _frames(3)
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*'FFV1'), 10, (32, 24))
+    for frame in frames:
+        writer.write(frame)
+    writer.release()
+    received = _receiver(ros_context, executor)
+    _camera(ros_context, executor, source=path, fps=50.0)
+    assert spin_until(lambda: len(received) >= 6, timeout=15.0)
+    indices = []
+    for msg in received:
+        image = image_to_array(msg)
+        matches = [i for i, frame in enumerate(frames) if np.array_equal(image, frame)]
+        assert len(matches) == 1, 'a published frame is not one of the video frames'
+        indices.append(matches[0])
+        assert msg.header.frame_id == 'camera_optical' and msg.encoding == 'bgr8'
+    assert set(indices) == {0, 1, 2}
+    steps = {(b - a) % 3 for a, b in zip(indices, indices[1:])}
+    assert 0 not in steps, 'the video was not read frame after frame'
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in received]
+    assert stamps == sorted(stamps) and stamps[0] > 0
+
+
+def test_folder_in_rgb8_with_resize(tmp_path, ros_context, executor, spin_until):
+    frames = _frames(2)
+    for index, frame in enumerate(frames):
+        cv2.imwrite(str(tmp_path / ('%d.png' % index)), frame)
+    received = _receiver(ros_context, executor)
+    _camera(ros_context, executor, source=str(tmp_path), fps=50.0, encoding='rgb8',
+            width=16, height=12, frame_id='top_camera')
+    assert spin_until(lambda: len(received) >= 2, timeout=15.0)
+    msg = received[0]
+    assert (msg.width, msg.height, msg.encoding, msg.header.frame_id) == (
+        16, 12, 'rgb8', 'top_camera')
+    expected = cv2.cvtColor(cv2.resize(frames[0], (16, 12), interpolation=cv2.INTER_AREA),
+                            cv2.COLOR_BGR2RGB)
+    np.testing.assert_array_equal(image_to_array(msg), expected)
+
+
+def test_without_loop_the_node_stops_at_the_end(tmp_path, ros_context, executor, spin_until):
+    cv2.imwrite(str(tmp_path / 'only.png'), _frames(1)[0])
+    received = _receiver(ros_context, executor)
+    camera = _camera(ros_context, executor, source=str(tmp_path), fps=50.0, loop=False)
+    assert spin_until(lambda: camera.finished, timeout=15.0)
+    assert camera.frames_published == 1
+    assert not ros_context.ok()
+    assert len(received) <= 1
+
+
+@pytest.mark.parametrize('parameters,message', [
+    ({'source': '/no/such/video.mp4'}, 'does not exist'),
+    ({'encoding': 'yuv422'}, 'encoding must be one of'),
+    ({'reliability': 'sometimes'}, 'reliability must be'),
+    ({'fps': 0.0}, 'fps must be positive'),
+])
+def test_bad_parameters_stop_the_node_with_a_reason(ros_context, parameters, message):
+    overrides = [Parameter(name, value=value) for name, value in parameters.items()]
+    with pytest.raises(StartupError, match=message):
+        CameraNode(context=ros_context, parameter_overrides=overrides)
