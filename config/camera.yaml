@@ -1,0 +1,12 @@
+# Parameters of the camera node: ros2 run pointing_teach camera --ros-args --params-file camera.yaml
+camera:
+  ros__parameters:
+    source: '0'              # device index, /dev/videoN, video file, image folder, image, synthetic
+    width: 640               # 0 keeps the source size
+    height: 480
+    fps: 30.0
+    frame_id: camera_optical
+    loop: true
+    encoding: bgr8
+    reliability: reliable    # best_effort for lossy links
+    open_retry_s: 5.0
