@@ -204,17 +204,22 @@ class Workspace:
         for segment in segments:
             steps = segment.samples()
             for step in range(steps + 1):
-                joints = segment.at(step / steps, self.tool_offset)
-                why = joint_limit_violation(joints)
-                pose = forward(joints, self.tool_offset)
-                if not why and not self.z_min - 1e-6 <= pose[2] <= self.z_max + 1e-6:
-                    why = 'z = %.1f mm is outside %.0f..%.0f mm' % (
-                        pose[2], self.z_min, self.z_max)
-                if why:
+                try:
+                    self._check_point(segment.at(step / steps, self.tool_offset))
+                except WorkspaceError as error:
                     raise WorkspaceError(
                         'the path from (%.1f, %.1f, %.1f) to (%.1f, %.1f, %.1f) mm leaves the '
-                        'workspace near (%.1f, %.1f, %.1f): %s'
-                        % (segment.start_pose[:3] + segment.end_pose[:3] + pose[:3] + (why,)))
+                        'workspace: %s' % (segment.start_pose[:3] + segment.end_pose[:3]
+                                           + (error,)), error.alarm) from None
+
+    def _check_point(self, joints: Joints) -> None:
+        why = joint_limit_violation(joints)
+        if why:
+            raise WorkspaceError(why)
+        pose = forward(joints, self.tool_offset)
+        if not self.z_min - 1e-6 <= pose[2] <= self.z_max + 1e-6:
+            raise WorkspaceError('at (%.1f, %.1f, %.1f) mm z is outside %.0f..%.0f mm'
+                                 % (pose[:3] + (self.z_min, self.z_max)))
 
     def plan(self, mode: int, start: Joints, target: Sequence[float], jump_height: float,
              z_limit: float) -> List[Segment]:

@@ -28,10 +28,11 @@ from typing import List, Optional, Sequence, Tuple
 
 from pointing_teach.robot import kinematics, protocol
 from pointing_teach.robot.serial_client import (
-    DobotConnectionError, DobotError, DobotTimeoutError, SerialClient)
+    DobotConnectionError, DobotError, DobotNoReplyError, DobotTimeoutError, SerialClient)
 
 __all__ = ['ArmState', 'DeviceInfo', 'DobotAlarmError', 'DobotConnectionError', 'DobotError',
-           'DobotStoppedError', 'DobotTimeoutError', 'Magician', 'MotionSettings', 'TOOLS']
+           'DobotNoReplyError', 'DobotStoppedError', 'DobotTimeoutError', 'Magician',
+           'MotionSettings', 'TOOLS']
 
 # Tool name -> (end-effector command, default radial offset in mm).
 TOOLS = {

@@ -15,11 +15,12 @@
 """The one owner of the Magician's serial port: one request, one matched reply, under a lock.
 
 Every request waits for exactly one reply frame with its command id, within a timeout; a lost or
-damaged reply is retried once, then reported as :class:`DobotTimeoutError`. A port that cannot be
-opened or goes away mid-request becomes :class:`DobotConnectionError`, and the port is closed so
-that the owner can reconnect.
+damaged reply is retried once, then reported as :class:`DobotNoReplyError`. A port that cannot
+be opened or goes away mid-request becomes :class:`DobotConnectionError`, and the port is closed
+so that the owner can reconnect.
 """
 
+import termios
 import threading
 import time
 from typing import Optional, Tuple
@@ -30,6 +31,8 @@ from pointing_teach.robot import protocol
 
 BAUDRATE = 115200
 REPLY_TIMEOUT = 1.0  # seconds; Dobot's own host allows 3 s, but the arm answers in milliseconds
+# What a vanished port raises: pyserial wraps most, but a flush of a hung-up tty raises termios'.
+PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 
 class DobotError(RuntimeError):
@@ -41,7 +44,11 @@ class DobotConnectionError(DobotError):
 
 
 class DobotTimeoutError(DobotError):
-    """The arm did not answer a request (twice), or a wait ran past its deadline."""
+    """A wait ran past its deadline, or the arm did not answer."""
+
+
+class DobotNoReplyError(DobotTimeoutError, DobotConnectionError):
+    """The arm did not answer a request, retry included: unpowered, reset, or another owner."""
 
 
 class SerialClient:
@@ -80,7 +87,7 @@ class SerialClient:
             try:
                 port.open()
                 port.reset_input_buffer()
-            except (serial.SerialException, OSError) as error:
+            except PORT_ERRORS as error:
                 raise DobotConnectionError(
                     'cannot open %s: %s; check the cable and the port parameter (often '
                     '/dev/ttyUSB0 or /dev/ttyACM0), that you are in the dialout group, and that '
@@ -98,7 +105,7 @@ class SerialClient:
         if port is not None:
             try:
                 port.close()
-            except (serial.SerialException, OSError):
+            except PORT_ERRORS:
                 pass  # the device is already gone; nothing left to release
 
     def request(self, name: str, *values: object) -> Tuple:
@@ -117,7 +124,7 @@ class SerialClient:
                     problem = 'no valid reply within %.1f s' % self.reply_timeout
                 if attempt == 0:
                     self.retried += 1
-            raise DobotTimeoutError(
+            raise DobotNoReplyError(
                 '%s on %s: %s after %d tries; check that the arm is powered and that no other '
                 'program uses the port' % (name, self.port, problem, 1 + self.retries))
 
@@ -142,7 +149,7 @@ class SerialClient:
                 for frame in self._parser.feed(chunk):
                     if frame.id == command.id:
                         return frame
-        except (serial.SerialException, OSError) as error:
+        except PORT_ERRORS as error:
             self._close_locked()
             raise DobotConnectionError('lost %s: %s; the driver reconnects when the arm is back'
                                        % (self.port, error)) from None
