@@ -15,6 +15,9 @@
 """The dobot node end to end over rclpy, against the emulator on a real pty."""
 
 import math
+import pathlib
+import subprocess
+import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
@@ -24,10 +27,11 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from pointing_teach.nodes.dobot_node import DobotNode
+from pointing_teach.nodes.dobot_node import DobotNode, PARAMETERS
 from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.robot.emulator import MagicianEmulator
 
+CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'dobot.yaml'
 FAST = 0.02
 REACHABLE = (0.24, -0.05)  # metres, magician_base
 
@@ -232,3 +236,25 @@ def test_bad_parameters_are_refused_with_the_reason(dobot, ros_context, link):
     assert not result.successful
     with pytest.raises(StartupError, match='tool: must be one of suction_cup, gripper, none'):
         DobotNode(context=ros_context, parameter_overrides=[Parameter('tool', value='laser')])
+
+
+def test_the_config_file_sets_every_parameter_to_its_default(ros_context, link):
+    node = DobotNode(context=ros_context, cli_args=[
+        '--ros-args', '--params-file', str(CONFIG), '-p', 'port:=%s' % link])
+    try:
+        for name, (default, _, _) in PARAMETERS.items():
+            if name != 'port':
+                assert node.get_parameter(name).value == default, name
+        assert node.get_parameter('port').value == link
+    finally:
+        node.destroy_node()
+
+
+def test_the_executable_reports_bad_parameters_on_one_line():
+    result = subprocess.run(
+        [sys.executable, '-c', 'import sys; from pointing_teach.nodes.dobot_node import main; '
+         'sys.exit(main(sys.argv[1:]))', '--ros-args', '-p', 'tool:=laser'],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert result.stdout.startswith('error: dobot:') and 'tool: must be one of' in result.stdout
+    assert 'Traceback' not in result.stdout + result.stderr

@@ -192,6 +192,18 @@ def test_suction_listeners_hear_changes_from_the_emulator_thread(client, emulato
     assert heard == [(True, 'magician-emulator')]
 
 
+def test_a_failing_listener_does_not_stop_the_emulator(client, emulator):
+    client.request('ClearAllAlarmsState')
+
+    def broken(on, pose):
+        raise RuntimeError('the world fell over')
+
+    emulator.on_suction_change = broken
+    index, = client.request('SetEndEffectorSuctionCup', 1, 1)
+    _wait_index(client, index)
+    assert emulator.suction_on and client.request('GetDeviceSN') == ('EMU-0001',)
+
+
 def test_hang_up_and_plug_in_keep_a_stable_link(tmp_path):
     link = str(tmp_path / 'ttyDOBOT')
     with MagicianEmulator(time_scale=FAST, link=link) as emulator:

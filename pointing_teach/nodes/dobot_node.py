@@ -233,6 +233,7 @@ class DobotNode(Node):
             if str(error) != self._problem:
                 self.get_logger().warning(str(error))
             self._problem = str(error)
+            self._alarms = []  # unknown until the arm answers again
             self._device.close()
 
     # -- topics ----------------------------------------------------------------------------

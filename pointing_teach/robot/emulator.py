@@ -29,7 +29,8 @@ are stored but only the radial x bias moves the tool tip.
 
 import argparse
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+import logging
 import math
 import os
 import select
@@ -42,6 +43,7 @@ from typing import Callable, Deque, List, Optional, Sequence, Tuple
 
 from pointing_teach.robot import kinematics, protocol
 
+_LOG = logging.getLogger(__name__)
 SuctionListener = Callable[[bool, Tuple[float, float, float, float]], None]
 
 HOMING_SECONDS = 20.0  # the real arm needs up to about 30 s to find its switches and settle
@@ -397,8 +399,12 @@ class MagicianEmulator:
                 events.extend(self._execute(index, name, values, now))
         for on, pose in events:
             for listener in [self.on_suction_change] + list(self.suction_listeners):
-                if listener is not None:
+                if listener is None:
+                    continue
+                try:
                     listener(on, pose)
+                except Exception:  # a broken listener of the world must not stop the arm
+                    _LOG.exception('suction listener %r failed', listener)
 
     def _execute(self, index: int, name: str, values: Tuple, now: float) -> List:
         """Run one queued command; return suction events for the listeners."""
@@ -471,7 +477,13 @@ class MagicianEmulator:
         elapsed = now - motion.start_time
         for segment, duration in zip(motion.segments, motion.durations):
             if elapsed < duration:
-                return segment.at(elapsed / duration, self._tool[0])
+                try:
+                    return segment.at(elapsed / duration, self._tool[0])
+                except kinematics.WorkspaceError:
+                    # Between two checked samples of a line that grazes a limit: the arm
+                    # is there in joint space, close enough for a pose read.
+                    return replace(segment, linear=False).at(elapsed / duration,
+                                                             self._tool[0])
             elapsed -= duration
         return motion.segments[-1].end
 
