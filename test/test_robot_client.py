@@ -194,9 +194,31 @@ def test_an_alarm_during_a_wait_ends_it_with_the_decoded_alarm(arm, emulator, cl
     with pytest.raises(DobotAlarmError, match='0x11 planning') as caught:
         arm.move_to((220.0, 0.0, 0.0, 0.0), timeout=5.0)
     assert caught.value.alarms == [protocol.ALARM_IK_CALCULATION]
+    assert emulator.queue_length == 0  # the failed sequence was cancelled
     assert arm.clear_alarms() == [protocol.ALARM_IK_CALCULATION]
+    time.sleep(0.05)
+    assert not emulator.busy  # nothing left over runs once the alarm is gone
     arm.move_to((230.0, 0.0, 10.0, 0.0))
     assert emulator.pose == pytest.approx((230.0, 0.0, 10.0, 0.0), abs=1e-3)
+
+
+def test_nothing_is_queued_while_an_alarm_is_active(arm, emulator):
+    emulator.raise_alarm(0x50)
+    before = _motions(emulator)
+    with pytest.raises(DobotAlarmError, match='nothing was sent.*0x50 lost step, axis 1'):
+        arm.pick_and_place((240.0, -50.0), -40.0, (150.0, 160.0, -30.0, 0.0))
+    assert _motions(emulator) == before and emulator.queue_length == 0
+
+
+def test_a_queued_setting_sent_without_the_queue_bit_applies_at_once(client, emulator):
+    command = protocol.COMMANDS['SetEndEffectorParams']
+    port = client._serial  # raw: the table always sets the queue bit
+    port.write(protocol.encode_frame(command.id, protocol.CTRL_WRITE,
+                                     protocol.pack('3f', (42.0, 0.0, 0.0))))
+    deadline = time.monotonic() + 2.0
+    while emulator.tool_offset[0] != 42.0 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert emulator.tool_offset == (42.0, 0.0, 0.0)
 
 
 def test_a_wait_times_out_when_the_queue_does_not_move(arm, client):

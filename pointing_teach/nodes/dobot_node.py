@@ -163,6 +163,7 @@ class DobotNode(Node):
                         tool_offset=self._value('tool_offset_mm'),
                         settings=self._settings(), home_pose=self._home_pose(),
                         z_min=self._value('z_min_mm'), z_max=self._value('z_max_mm'),
+                        baudrate=self._value('baudrate'),
                         reply_timeout=self._value('reply_timeout_s'))
 
     def _settings(self) -> MotionSettings:

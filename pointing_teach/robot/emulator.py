@@ -332,9 +332,10 @@ class MagicianEmulator:
                 # The firmware runs motions only from the queue, whatever the queue bit says.
                 return command.reply_frame(self._enqueue(command.name, values))
             if command.queued:
-                # A setting sent without the queue bit applies at once.
+                # A setting sent without the queue bit applies at once and, as an immediate
+                # write, is answered without parameters.
                 self._execute(0, command.name, values, self._clock())
-                return command.reply_frame(0)
+                return protocol.Frame(frame.id, frame.ctrl)
             return command.reply_frame(*self._immediate(command.name, values))
 
     def _enqueue(self, name: str, values: Tuple) -> int:

@@ -28,7 +28,8 @@ from typing import List, Optional, Sequence, Tuple
 
 from pointing_teach.robot import kinematics, protocol
 from pointing_teach.robot.serial_client import (
-    DobotConnectionError, DobotError, DobotNoReplyError, DobotTimeoutError, SerialClient)
+    BAUDRATE, DobotConnectionError, DobotError, DobotNoReplyError, DobotTimeoutError,
+    SerialClient)
 
 __all__ = ['ArmState', 'DeviceInfo', 'DobotAlarmError', 'DobotConnectionError', 'DobotError',
            'DobotNoReplyError', 'DobotStoppedError', 'DobotTimeoutError', 'Magician',
@@ -130,7 +131,7 @@ class Magician:
     def __init__(self, port: str, tool: str = 'suction_cup', tool_offset: Optional[float] = None,
                  settings: MotionSettings = MotionSettings(),
                  home_pose: Pose = (200.0, 0.0, 50.0, 0.0), z_min: float = -100.0,
-                 z_max: float = 170.0, reply_timeout: float = 1.0,
+                 z_max: float = 170.0, baudrate: int = BAUDRATE, reply_timeout: float = 1.0,
                  poll_interval: float = 0.01) -> None:
         if tool not in TOOLS:
             raise ValueError('tool must be one of %s, got %r' % (', '.join(TOOLS), tool))
@@ -140,7 +141,7 @@ class Magician:
         self.settings = settings
         self.home_pose = tuple(home_pose)
         self.poll_interval = poll_interval
-        self.client = SerialClient(port, reply_timeout=reply_timeout)
+        self.client = SerialClient(port, baudrate, reply_timeout)
         self.info: Optional[DeviceInfo] = None
         # Stop bumps the generation; queueing and waits started under an older one give up.
         # The lock orders a stop against queueing so nothing slips in after the queue clear.
@@ -333,14 +334,33 @@ class Magician:
     # -- queue -----------------------------------------------------------------------------
 
     def _run(self, steps: List[_Step], generation: int) -> None:
-        """Queue ``steps`` in order, then wait for each to finish."""
-        for step in steps:
-            self._wait_for_space(step, generation)
-            with self._stop_lock:
-                self._check_generation(generation, step)
-                step.index, = self.client.request(step.command, *step.values)
-        for step in steps:
-            self.wait_for(step.index, step.timeout, step.doing, generation)
+        """Queue ``steps`` in order, then wait for each to finish.
+
+        Nothing is queued while an alarm is active: the arm would acknowledge the commands and
+        run them, unexpectedly, as soon as someone clears the alarm. For the same reason a
+        sequence that fails midway is cancelled, so no rest of it runs later.
+        """
+        alarms = self.alarms()
+        if alarms:
+            raise DobotAlarmError(alarms, 'idle, before %s (nothing was sent)' % steps[0].doing)
+        try:
+            for step in steps:
+                self._wait_for_space(step, generation)
+                with self._stop_lock:
+                    self._check_generation(generation, step)
+                    step.index, = self.client.request(step.command, *step.values)
+            for step in steps:
+                self.wait_for(step.index, step.timeout, step.doing, generation)
+        except (DobotAlarmError, DobotTimeoutError):
+            self._cancel()
+            raise
+
+    def _cancel(self) -> None:
+        with self._stop_lock:
+            try:
+                self._reset_queue()
+            except DobotError:
+                pass  # the port is failing too; the error being raised already says so
 
     def _check_generation(self, generation: int, step: _Step) -> None:
         if generation != self._generation:
