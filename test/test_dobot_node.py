@@ -258,3 +258,44 @@ def test_the_executable_reports_bad_parameters_on_one_line():
     assert result.returncode == 1
     assert result.stdout.startswith('error: dobot:') and 'tool: must be one of' in result.stdout
     assert 'Traceback' not in result.stdout + result.stderr
+
+
+def test_the_executables_work_together_over_ros(tmp_path, peer, spin_until):
+    link = str(tmp_path / 'ttyDOBOT')
+    emulator = subprocess.Popen([sys.executable, '-m', 'pointing_teach.robot.emulator',
+                                 '--time-scale', str(FAST), '--link', link],
+                                stdout=subprocess.PIPE, text=True)
+    node = None
+    try:
+        assert emulator.stdout.readline().strip() == link
+        node = subprocess.Popen(
+            [sys.executable, '-c', 'import sys; from pointing_teach.nodes.dobot_node import '
+             'main; sys.exit(main(sys.argv[1:]))', '--ros-args', '-p', 'port:=%s' % link,
+             '-p', 'reconnect_period_s:=0.2'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True)
+        diagnostics = _collect(peer, DiagnosticArray, '/diagnostics')
+        assert spin_until(lambda: any(
+            kv.key == 'connected' and kv.value == 'True'
+            for array in diagnostics for kv in array.status[0].values), 30.0)
+        answer = _call(spin_until, peer, Trigger, 'home')
+        assert answer.success, answer.message
+        publisher = peer.create_publisher(PointStamped, 'object_position', 10)
+        msg = PointStamped()
+        msg.header.frame_id = 'magician_base'
+        msg.point.x, msg.point.y = REACHABLE
+        # Until the target has reached the node: its diagnostics report the target's age.
+        assert spin_until(lambda: publisher.publish(msg) or any(
+            kv.key == 'object_position_age_s' and kv.value != 'none received'
+            for array in diagnostics for kv in array.status[0].values), 30.0)
+        answer = _call(spin_until, peer, Trigger, 'pick')
+        assert answer.success, answer.message
+    finally:
+        for process in (node, emulator):
+            if process is not None:
+                process.terminate()
+                try:
+                    process.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait(timeout=10)
+    assert node.returncode == 0
