@@ -98,7 +98,7 @@ class BoardPose:
     above.
     """
 
-    origin_mm: Tuple[float, float] = (300.0, -80.0)
+    origin_mm: Tuple[float, float] = (280.0, -80.0)
     yaw_deg: float = 90.0
 
     def board_to_robot(self, points_mm: np.ndarray) -> np.ndarray:

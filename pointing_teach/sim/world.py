@@ -1,0 +1,453 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The simulated cell's world: emoji objects on a table, a pointing hand, a suction cup.
+
+Objects lie at known robot-frame positions (mm) inside a reachable rectangle of the table and are
+seen by a :class:`~pointing_teach.sim.camera.VirtualCamera`. They are drawn at the scale the vision
+model was trained at (``SceneConfig.object_size_px``), with the vision package's own sprites,
+pasting, hand rotation, backdrop and hand placement, so a simulated image looks like a training
+scene. The chessboard of :mod:`pointing_teach.robot.calibration` can be laid on the table.
+
+The arm is coupled through two calls, so the world never imports the emulator: wire
+``on_suction_change`` to the arm's suction hook (it has the emulator's listener signature) and give
+the tool pose with ``set_tool_pose`` or a ``tool_pose_source`` polled at each render. When the cup
+switches on near the table over an object, that object is attached; it keeps its offset from the
+cup while attached and drops where it is when the cup releases. Heights are ignored when drawing:
+a lifted object is drawn where its table projection is.
+
+Thread-safe: the arm's thread and the camera's may call in at the same time.
+"""
+
+import dataclasses
+import math
+import threading
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import cv2
+import numpy as np
+
+from pointing_teach.robot.calibration import apply_homography, BoardPose, BoardSpec
+from pointing_teach.sim.camera import board_view, VirtualCamera
+from pointing_teach.vision import assets, scenes
+from pointing_teach.vision.assets import HandSprite, Sprite
+from pointing_teach.vision.scenes import SceneConfig
+
+Pose = Tuple[float, float, float, float]  # x, y, z mm and r degrees, as the Magician reports it
+Choice = Union[None, int, str, np.random.Generator]
+
+_TOOL_MARKER_RADIUS_PX = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class TableLayout:
+    """Where objects are put: a rectangle of the table in robot mm, and how many objects.
+
+    The default rectangle is inside the Magician's suction-cup reach at table height (about 204 to
+    324 mm from the base at z = -40 mm).
+    """
+
+    x_range_mm: Tuple[float, float] = (215.0, 285.0)
+    y_range_mm: Tuple[float, float] = (-100.0, 100.0)
+    n_objects: int = 4
+    attempts: int = 500
+
+
+@dataclasses.dataclass(frozen=True)
+class TableObject:
+    """Ground truth of one object: name, centre in robot mm, size (longer side) in mm."""
+
+    name: str
+    xy_mm: Tuple[float, float]
+    size_mm: float
+    attached: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class HandState:
+    """The pointing hand as drawn: image-space (pixels, the vision package's angle convention)."""
+
+    target: str
+    centre_px: Tuple[float, float]
+    fingertip_px: Tuple[float, float]
+    pointing_deg: float
+    box_px: Tuple[float, float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class Grasp:
+    """What happened when the cup last switched on.
+
+    ``attached``: the object picked up, or None; ``nearest``: the closest object on the table and
+    ``distance_mm`` from the cup's (x, y) to its centre, whether or not it was picked.
+    """
+
+    tool_pose: Pose
+    attached: Optional[str]
+    nearest: Optional[str]
+    distance_mm: float
+
+
+@dataclasses.dataclass
+class _Object:
+    sprite: Sprite
+    xy: np.ndarray
+    size_mm: float
+
+
+class SimWorld:
+    """A table of emoji objects, a hand that points, a suction cup; rendered by a camera."""
+
+    def __init__(self, objects: Sequence[Sprite], hands: Sequence[HandSprite], seed: int = 0,
+                 camera: VirtualCamera = VirtualCamera(), scene: SceneConfig = SceneConfig(),
+                 layout: TableLayout = TableLayout(), board: BoardSpec = BoardSpec(),
+                 board_pose: BoardPose = BoardPose(), noise_sigma: float = 2.0,
+                 grip_z_tolerance_mm: float = 8.0, draw_tool: bool = False,
+                 tool_pose_source: Optional[Callable[[], Pose]] = None) -> None:
+        """Lay out ``layout.n_objects`` objects drawn from ``objects`` (deterministic by ``seed``).
+
+        ``objects``/``hands`` are the sprite pools (by default the held-out 'test' splits, see
+        :meth:`from_font`); ``scene`` gives the training scale; ``noise_sigma`` the camera's pixel
+        noise (grey levels); an object is picked when the cup switches on within its half size of
+        its centre (x, y) and within ``grip_z_tolerance_mm`` of the table. ``draw_tool`` draws the
+        cup as a small ring. ``tool_pose_source``, when given, is read at every render.
+        """
+        if layout.n_objects < 1 or len({assets.identity_key(s.name) for s in objects}) \
+                < layout.n_objects + 1:
+            raise ValueError('the world needs at least %d distinct object sprites for %d objects '
+                             'on the table (one more to rearrange with new distractors)'
+                             % (layout.n_objects + 1, layout.n_objects))
+        if not hands:
+            raise ValueError('the world needs at least one pointing-hand sprite')
+        self.camera = camera
+        self.scene = scene
+        self.layout = layout
+        self.board = board
+        self.board_pose = board_pose
+        self.noise_sigma = noise_sigma
+        self.grip_z_tolerance_mm = grip_z_tolerance_mm
+        self.draw_tool = draw_tool
+        self.tool_pose_source = tool_pose_source
+        self._pool = list(objects)
+        # The vision package's generator places hands exactly as in its training scenes.
+        self._generator = scenes.SceneGenerator(
+            self._pool, hands, dataclasses.replace(scene, image_size=camera.size))
+        self._rng = np.random.default_rng([seed, 0])
+        self._noise_rng = np.random.default_rng([seed, 1])
+        self._table = scenes.backdrop(np.random.default_rng([seed, 2]), camera.size)
+        self._robot_to_pixel = camera.robot_to_pixel_matrix()
+        self._lock = threading.RLock()
+        self._objects: List[_Object] = []
+        self._hand: Optional[HandState] = None
+        self._hand_rgba: Optional[np.ndarray] = None
+        self._target: Optional[str] = None
+        self._attached: Optional[Tuple[_Object, np.ndarray]] = None  # object, offset from cup
+        self._tool: Pose = (200.0, 0.0, 50.0, 0.0)
+        self._board_shown = False
+        self._last_grasp: Optional[Grasp] = None
+        self._board_layer: Optional[Tuple[np.ndarray, np.ndarray]] = None
+        self._arrange(self._draw_sprites(layout.n_objects, []))
+
+    @classmethod
+    def from_font(cls, split: str = 'test', **kwargs) -> 'SimWorld':
+        """Return a world with the emoji sprites of ``split`` (default: the held-out ones).
+
+        Keyword arguments are those of the constructor.
+        """
+        return cls(assets.load_object_sprites(split), assets.load_hand_sprites(split), **kwargs)
+
+    # Layout.
+
+    def _draw_sprites(self, count: int, keep: Sequence[Sprite]) -> List[Sprite]:
+        """Return ``count`` pool sprites whose identities differ from each other and from ``keep``.
+
+        Sprites on the table now are avoided while the pool allows, so new distractors are new.
+        """
+        taken = {assets.identity_key(s.name) for s in keep}
+        present = {assets.identity_key(o.sprite.name) for o in self._objects}
+        fresh = [s for s in self._pool if assets.identity_key(s.name) not in taken | present]
+        spare = [s for s in self._pool if assets.identity_key(s.name) in present - taken]
+        chosen: List[Sprite] = []
+        for candidates in (fresh, spare):
+            for index in self._rng.permutation(len(candidates)):
+                sprite = candidates[index]
+                key = assets.identity_key(sprite.name)
+                if len(chosen) < count and key not in taken:
+                    chosen.append(sprite)
+                    taken.add(key)
+        return chosen
+
+    def _box_px(self, sprite: Sprite, xy: np.ndarray, size_mm: float) -> scenes.Box:
+        size_px = self._size_px(xy, size_mm)
+        shape = scenes.resize_longer(sprite.rgba, size_px).shape[:2]
+        return scenes.centred_box(self._pixel(xy), shape)
+
+    def _size_px(self, xy: np.ndarray, size_mm: float) -> int:
+        return max(1, int(round(size_mm * self.camera.scale_at(float(xy[0]), float(xy[1])))))
+
+    def _pixel(self, xy: np.ndarray) -> Tuple[float, float]:
+        u, v = apply_homography(self._robot_to_pixel, xy)[0]
+        return float(u), float(v)
+
+    def _arrange(self, sprites: Sequence[Sprite]) -> None:
+        """Put ``sprites`` at random non-overlapping places of the layout rectangle."""
+        rng = self._rng
+        low_size, high_size = self.scene.object_size_px
+        for _ in range(self.layout.attempts):
+            placed: List[_Object] = []
+            boxes: List[scenes.Box] = []
+            for sprite in sprites:
+                size_mm = float(rng.integers(low_size, high_size + 1)) / self.camera.px_per_mm
+                for _ in range(self.layout.attempts):
+                    xy = np.array([rng.uniform(*self.layout.x_range_mm),
+                                   rng.uniform(*self.layout.y_range_mm)])
+                    box = self._box_px(sprite, xy, size_mm)
+                    if scenes.boxes_clear(box, boxes, self.scene.gap_px):
+                        placed.append(_Object(sprite, xy, size_mm))
+                        boxes.append(box)
+                        break
+            if len(placed) == len(sprites):
+                self._objects = placed
+                return
+        raise RuntimeError('cannot fit %d objects into x %s, y %s mm without overlap: enlarge '
+                           'the layout rectangle or put fewer objects'
+                           % (len(sprites), self.layout.x_range_mm, self.layout.y_range_mm))
+
+    def _on_table(self) -> List[_Object]:
+        held = self._attached[0] if self._attached else None
+        return [o for o in self._objects if o is not held]
+
+    def _find(self, name: str) -> _Object:
+        for obj in self._objects:
+            if obj.sprite.name == name:
+                return obj
+        raise KeyError('no object %r in the world (objects: %s)'
+                       % (name, ', '.join(o.sprite.name for o in self._objects)))
+
+    # The scripted person.
+
+    def point_at(self, choice: Choice = None) -> str:
+        """Show a hand pointing at an object on the table and return that object's name.
+
+        ``choice``: None (a random object, from the world's seeded stream), a
+        ``numpy.random.Generator`` (a random object from it), an index into :meth:`names`, or a
+        name. The hand is placed and turned as in the training scenes: its fingertip 24-64 px
+        (``SceneConfig.hand_distance_px``) from the target, no other object in the cone around the
+        pointing ray, clear of every object, inside the image. Raises KeyError/IndexError for an
+        unknown object, RuntimeError when no such hand placement exists (call :meth:`shuffle`).
+        """
+        with self._lock:
+            rng = choice if isinstance(choice, np.random.Generator) else self._rng
+            table = self._on_table()
+            if isinstance(choice, str):
+                candidates = [self._find(choice)]
+            elif isinstance(choice, (int, np.integer)) and not isinstance(choice, bool):
+                candidates = [table[choice]]
+            else:
+                candidates = [table[i] for i in rng.permutation(len(table))]
+            for target in candidates:
+                if self._place_hand(target, rng):
+                    return target.sprite.name
+            raise RuntimeError('no hand placement points at %s without another object in its '
+                               'beam: call shuffle() for a new arrangement'
+                               % ' or '.join(c.sprite.name for c in candidates))
+
+    def _place_hand(self, target: _Object, rng: np.random.Generator) -> bool:
+        target_box = self._box_px(target.sprite, target.xy, target.size_mm)
+        others = [o for o in self._on_table() if o is not target]
+        boxes = [self._box_px(o.sprite, o.xy, o.size_mm) for o in others]
+        for _ in range(self.layout.attempts):
+            placed = self._generator.place_hand(rng, target_box)
+            if placed is None:
+                continue
+            rgba, centre, box, tip, angle = placed
+            outside_beam = self._generator.off_cone(tip, angle)
+            if scenes.boxes_clear(box, boxes, self.scene.gap_px) and all(
+                    outside_beam(self._pixel(o.xy)) for o in others):
+                self._hand_rgba = rgba
+                self._hand = HandState(target.sprite.name, centre, (float(tip[0]), float(tip[1])),
+                                       angle, tuple(float(value) for value in box))
+                self._target = target.sprite.name
+                return True
+        return False
+
+    def shuffle(self) -> None:
+        """Take the hand away, put new distractors and rearrange everything on the table.
+
+        The last object pointed at (the taught one) stays, at a new place; an object held by the
+        cup stays on the cup.
+        """
+        with self._lock:
+            self._hand, self._hand_rgba = None, None
+            held = self._attached[0] if self._attached else None
+            keep = [o.sprite for o in self._objects
+                    if o.sprite.name == self._target and o is not held]
+            count = self.layout.n_objects - len(keep) - (1 if held else 0)
+            sprites = keep + self._draw_sprites(count, keep + ([held.sprite] if held else []))
+            self._arrange(sprites)
+            if held:
+                self._objects.append(held)
+
+    def show_board(self, shown: bool) -> None:
+        """Lay the calibration board on the table (it covers the objects) or take it away."""
+        with self._lock:
+            self._board_shown = bool(shown)
+
+    @property
+    def board_shown(self) -> bool:
+        """Whether the calibration board lies on the table."""
+        return self._board_shown
+
+    # The arm.
+
+    def set_tool_pose(self, pose: Pose) -> None:
+        """Move the cup to ``pose`` (x, y, z mm, r deg); a held object moves with it."""
+        with self._lock:
+            self._tool = tuple(float(value) for value in pose)
+            if self._attached:
+                held, offset = self._attached
+                held.xy = np.array(self._tool[:2]) + offset
+
+    def on_suction_change(self, on: bool, pose: Pose) -> Optional[str]:
+        """Hear the cup switch on or off at ``pose``; return the object picked up or dropped.
+
+        On: the nearest object whose centre lies within half its size of the cup's (x, y) is
+        attached, if the cup is within ``grip_z_tolerance_mm`` of the table. Off: a held object
+        is left where it is (the cup's position plus the offset it was picked with).
+        """
+        with self._lock:
+            self.set_tool_pose(pose)
+            if not on:
+                if not self._attached:
+                    return None
+                held = self._attached[0]
+                self._attached = None
+                return held.sprite.name
+            if self._attached:
+                return None
+            cup = np.array(self._tool[:2])
+            table = self._on_table()
+            distances = [float(np.linalg.norm(o.xy - cup)) for o in table]
+            nearest = table[int(np.argmin(distances))] if table else None
+            distance = min(distances, default=math.inf)
+            touching = abs(self._tool[2] - self.camera.table_z_mm) <= self.grip_z_tolerance_mm
+            picked = None
+            if nearest is not None and touching and distance <= nearest.size_mm / 2:
+                self._attached = (nearest, nearest.xy - cup)
+                picked = nearest.sprite.name
+            self._last_grasp = Grasp(self._tool, picked,
+                                     nearest.sprite.name if nearest else None, distance)
+            return picked
+
+    # Ground truth.
+
+    def names(self) -> List[str]:
+        """Return the names of the objects on the table (not the one on the cup)."""
+        with self._lock:
+            return [o.sprite.name for o in self._on_table()]
+
+    def objects(self) -> List[TableObject]:
+        """Return every object's ground truth, the held one included."""
+        with self._lock:
+            held = self._attached[0] if self._attached else None
+            return [TableObject(o.sprite.name, (float(o.xy[0]), float(o.xy[1])), o.size_mm,
+                                o is held) for o in self._objects]
+
+    def position_mm(self, name: str) -> Tuple[float, float]:
+        """Return an object's centre (x, y) in robot mm."""
+        with self._lock:
+            xy = self._find(name).xy
+            return float(xy[0]), float(xy[1])
+
+    def true_pixel(self, name: str) -> Tuple[float, float]:
+        """Return the pixel (u, v) where an object's centre appears."""
+        with self._lock:
+            return self._pixel(self._find(name).xy)
+
+    @property
+    def target(self) -> Optional[str]:
+        """The object last pointed at (the one to teach), or None before any pointing."""
+        return self._target
+
+    def target_position_mm(self) -> Tuple[float, float]:
+        """Return the target's centre in robot mm; LookupError before any pointing."""
+        if self._target is None:
+            raise LookupError('no object has been pointed at yet: call point_at() first')
+        return self.position_mm(self._target)
+
+    @property
+    def hand(self) -> Optional[HandState]:
+        """The hand as drawn, or None when no hand is shown."""
+        return self._hand
+
+    @property
+    def attached(self) -> Optional[str]:
+        """The name of the object on the cup, or None."""
+        with self._lock:
+            return self._attached[0].sprite.name if self._attached else None
+
+    @property
+    def last_grasp(self) -> Optional[Grasp]:
+        """What the cup touched when it last switched on, or None before that."""
+        return self._last_grasp
+
+    @property
+    def tool_pose(self) -> Pose:
+        """The cup's last known pose (x, y, z mm, r deg)."""
+        return self._tool
+
+    # The camera.
+
+    def render(self) -> np.ndarray:
+        """Return the camera image, (H, W, 3) uint8 RGB: the world as it is now, with noise."""
+        if self.tool_pose_source is not None:
+            self.set_tool_pose(self.tool_pose_source())
+        with self._lock:
+            image = self._table.copy()
+            for obj in self._on_table():
+                self._paste(image, obj)
+            if self._board_shown:
+                self._draw_board(image)
+            if self._hand is not None:
+                scenes.paste_sprite(image, self._hand_rgba, self._hand.centre_px)
+            if self._attached:
+                self._paste(image, self._attached[0])
+            if self.draw_tool:
+                centre = tuple(int(round(c)) for c in self._pixel(np.array(self._tool[:2])))
+                cv2.circle(image, centre, _TOOL_MARKER_RADIUS_PX, (128, 128, 128), 1, cv2.LINE_AA)
+            noise = self._noise_rng.normal(0.0, self.noise_sigma, image.shape)
+        return np.clip(image + noise, 0, 255).astype(np.uint8)
+
+    def _paste(self, image: np.ndarray, obj: _Object) -> None:
+        scenes.paste_sprite(image, obj.sprite.rgba, self._pixel(obj.xy),
+                            self._size_px(obj.xy, obj.size_mm))
+
+    def _draw_board(self, image: np.ndarray) -> None:
+        """Paint the board's sheet over the image."""
+        if self._board_layer is None:
+            grey, cover = board_view(self.camera, self.board, self.board_pose)
+            self._board_layer = grey[:, :, None], cover[:, :, None]
+        grey, cover = self._board_layer
+        image[:] = (image * (1 - cover) + grey * cover + 0.5).astype(np.uint8)
+
+    def truth(self) -> Dict[str, object]:
+        """Return the ground truth as a JSON-ready dict, for demo reports and logs."""
+        with self._lock:
+            return {
+                'target': self._target,
+                'attached': self.attached,
+                'tool_pose': list(self._tool),
+                'objects': [dataclasses.asdict(o) for o in self.objects()],
+                'board_shown': self._board_shown,
+            }
