@@ -227,9 +227,19 @@ def test_a_wait_times_out_when_the_queue_does_not_move(arm, client):
         arm.move_to((220.0, 0.0, 0.0, 0.0), timeout=0.3)
 
 
-def test_stop_from_another_thread_ends_a_motion_at_once(emulator):
-    slow = MotionSettings(velocity_ratio=2.0, acceleration_ratio=2.0)
-    arm = Magician(emulator.port, reply_timeout=REPLY_TIMEOUT, settings=slow)
+@pytest.fixture
+def slow_emulator(tmp_path):
+    # Real time and slow speeds: a motion lasts many seconds, however loaded the machine.
+    with MagicianEmulator(time_scale=1.0, link=str(tmp_path / 'ttySLOW')) as emulator:
+        yield emulator
+
+
+SLOW = MotionSettings(velocity_ratio=5.0, acceleration_ratio=5.0)
+
+
+def test_stop_from_another_thread_ends_a_motion_at_once(slow_emulator):
+    emulator = slow_emulator
+    arm = Magician(emulator.port, reply_timeout=REPLY_TIMEOUT, settings=SLOW)
     arm.connect()
     errors = []
 
@@ -253,7 +263,8 @@ def test_stop_from_another_thread_ends_a_motion_at_once(emulator):
     assert stopped != pytest.approx((250.0, 100.0, -30.0, 0.0), abs=1.0)
     time.sleep(0.05)
     assert emulator.pose == stopped and not emulator.busy
-    arm.move_to((220.0, 0.0, 0.0, 0.0))  # usable again afterwards
+    arm.set_effector(True)  # the queue runs again afterwards
+    assert emulator.suction_on
     arm.close()
 
 
@@ -283,9 +294,9 @@ def test_a_small_queue_is_filled_only_as_space_frees(tmp_path):
         arm.close()
 
 
-def test_losing_the_port_during_a_wait_is_a_bounded_connection_error(emulator):
-    slow = MotionSettings(velocity_ratio=2.0, acceleration_ratio=2.0)
-    arm = Magician(emulator.port, reply_timeout=REPLY_TIMEOUT, settings=slow)
+def test_losing_the_port_during_a_wait_is_a_bounded_connection_error(slow_emulator):
+    emulator = slow_emulator
+    arm = Magician(emulator.port, reply_timeout=REPLY_TIMEOUT, settings=SLOW)
     arm.connect()
     timer = threading.Timer(0.2, emulator.hang_up)
     timer.start()

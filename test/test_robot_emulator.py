@@ -115,20 +115,6 @@ def test_queue_runs_in_order_and_indices_count_up(client, emulator):
     assert client.request('GetEndEffectorSuctionCup') == (0, 0)
 
 
-def test_motion_is_in_progress_between_start_and_end(client, emulator):
-    client.request('ClearAllAlarmsState')
-    client.request('SetPTPCommonParams', 10.0, 10.0)  # slow, so the motion is caught midway
-    start_z = emulator.pose[2]
-    index, = client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 240.0, 0.0, -40.0, 0.0)
-    deadline = time.monotonic() + 5.0
-    while emulator.pose[2] == start_z and time.monotonic() < deadline:
-        time.sleep(0.002)
-    assert emulator.busy and -40.0 < emulator.pose[2] < start_z
-    assert client.request('GetQueuedCmdCurrentIndex')[0] < index
-    _wait_index(client, index)
-    assert not emulator.busy and emulator.pose[2] == pytest.approx(-40.0)
-
-
 def test_unreachable_target_raises_the_alarm_and_stalls_the_queue_until_cleared(client, emulator):
     client.request('ClearAllAlarmsState')
     client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 400.0, 0.0, 0.0, 0.0)
@@ -153,22 +139,30 @@ def test_joint_limit_target_raises_the_ik_limit_alarm(client, emulator):
     assert emulator.alarms == [protocol.ALARM_IK_LIMIT]
 
 
-def test_force_stop_halts_midway_and_clear_empties_the_queue(client, emulator):
-    client.request('ClearAllAlarmsState')
-    client.request('SetPTPCommonParams', 5.0, 5.0)
-    start_z = emulator.pose[2]
-    index, = client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 240.0, 0.0, -40.0, 0.0)
-    client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 240.0, 0.0, 40.0, 0.0)
-    deadline = time.monotonic() + 5.0
-    while emulator.pose[2] == start_z and time.monotonic() < deadline:
-        time.sleep(0.002)
-    for name in ('SetQueuedCmdForceStopExec', 'SetQueuedCmdClear', 'SetQueuedCmdStartExec'):
-        client.request(name)
-    stopped = emulator.pose
-    time.sleep(0.1)
-    assert emulator.pose == stopped and not emulator.busy
-    assert client.request('GetQueuedCmdCurrentIndex')[0] < index
-    assert -40.0 < stopped[2] < start_z
+def test_a_motion_is_seen_midway_and_force_stop_halts_it_there():
+    # Real time and slow speeds: the motion takes many seconds, however loaded the machine.
+    with MagicianEmulator(time_scale=1.0) as emulator:
+        client = SerialClient(emulator.port, reply_timeout=0.5)
+        client.open()
+        client.request('ClearAllAlarmsState')
+        client.request('SetPTPCommonParams', 5.0, 5.0)
+        start_z = emulator.pose[2]
+        index, = client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 240.0, 0.0, -40.0, 0.0)
+        client.request('SetPTPCmd', protocol.PTP_MOVJ_XYZ, 240.0, 0.0, 40.0, 0.0)
+        deadline = time.monotonic() + 5.0
+        while emulator.pose[2] == start_z and time.monotonic() < deadline:
+            time.sleep(0.002)
+        assert emulator.busy and -40.0 < emulator.pose[2] < start_z
+        assert kinematics.forward(client.request('GetPose')[4:]) == pytest.approx(
+            client.request('GetPose')[:4], abs=0.5)  # consistent midway too
+        for name in ('SetQueuedCmdForceStopExec', 'SetQueuedCmdClear', 'SetQueuedCmdStartExec'):
+            client.request(name)
+        stopped = emulator.pose
+        time.sleep(0.1)
+        assert emulator.pose == stopped and not emulator.busy
+        assert client.request('GetQueuedCmdCurrentIndex')[0] < index
+        assert -40.0 < stopped[2] < start_z
+        client.close()
 
 
 def test_homing_takes_its_time_and_ends_at_the_home_pose(client, emulator):
