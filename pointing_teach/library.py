@@ -19,6 +19,9 @@ an exemplar PNG named ``<id>.<hash>.png`` after the first 12 hex digits of its s
 names its PNG. The JSON is the commit point: it is written last, atomically, so a reader sees
 either the old record with its old PNG or the new record with its new PNG, never a mix. Nothing is
 unpickled. Files whose names start with a dot (temporary files) are never read as records.
+Automatic ids are claimed with an exclusive link, so concurrent writers never share one; two
+writers saving the same explicit id at the same instant are not supported (one node, the
+localizer, writes the library).
 
 Units: the pixel location is in pixels of the exemplar image; times are ISO 8601 UTC.
 """

@@ -225,3 +225,29 @@ def test_world_uses_the_vision_packages_placement():
     # The world relies on these being the training scale; a change there shows up here.
     config = scenes.SceneConfig()
     assert config.object_size_px[1] <= 34 and config.hand_distance_px[0] > 0
+
+
+def test_the_emulated_arm_picks_and_places_through_the_world(sprites):
+    # The cell's wiring, with the real emulator on a pty and the real driver: no mocks.
+    from pointing_teach.robot.emulator import MagicianEmulator
+    from pointing_teach.robot.magician import Magician
+
+    world = SimWorld(*sprites, seed=4)
+    emulator = MagicianEmulator(time_scale=0.01)
+    emulator.suction_listeners.append(world.on_suction_change)
+    world.tool_pose_source = lambda: emulator.pose
+    arm = Magician(emulator.start())
+    try:
+        arm.connect()
+        target = world.point_at()
+        world.shuffle()
+        x, y = world.position_mm(target)
+        arm.pick_and_place((x, y), TABLE_Z, (200.0, 120.0, TABLE_Z + 10.0, 0.0))
+    finally:
+        arm.close()
+        emulator.stop()
+    assert world.last_grasp.attached == target and world.last_grasp.distance_mm < 0.1
+    assert world.attached is None
+    assert np.allclose(world.position_mm(target), (200.0, 120.0), atol=0.1)
+    world.render()  # follows the arm, now back at its start pose, with nothing on the cup
+    assert np.allclose(world.tool_pose[:3], emulator.pose[:3])
