@@ -12,4 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""ROS-free vision: emoji scenes, the attention-modulated Siamese network, training, evaluation."""
+"""The pointing-aware vision model: emoji assets, synthetic scenes, network, training, inference.
+
+Nothing in this package imports ROS; the nodes wrap :mod:`pointing_teach.vision.inference`.
+"""
