@@ -1,0 +1,324 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Synthetic pointing scenes: a hand points at a target among distractors; a search scene follows.
+
+Conventions used throughout :mod:`pointing_teach.vision`:
+
+- Image coordinates: x to the right, y down, continuous, in pixels; (0, 0) is the top-left
+  corner of the top-left pixel, so pixel (column c, row r) covers [c, c+1) x [r, r+1) and its
+  centre is (c + 0.5, r + 0.5).
+- Angles in degrees from the +x axis; positive angles turn from +x towards +y, i.e. clockwise
+  on the screen: 0 points right, 90 down, 180 left, -90 (= 270) up.
+- Boxes are (x0, y0, x1, y1) in the same coordinates.
+
+A :class:`ScenePair` is an exemplar (the hand points at the target; the distractors lie outside a
+cone around the pointing ray) and a search scene (the target, or not, among new distractors at new
+positions; no hand). Scene ``index`` of a generator seed is drawn from its own random stream, so
+any sample is regenerated identically on any machine without generating the ones before it.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
+
+import cv2
+import numpy as np
+
+from pointing_teach.vision.assets import HandSprite, identity_key, Sprite
+
+Box = Tuple[float, float, float, float]
+Point = Tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Scene geometry; the model is trained at this scale, so a camera must render at it too.
+
+    Sizes are the longer side of a sprite in pixels; ranges are inclusive (low, high).
+    ``margin_px`` keeps object centres where the feature map's cell centres reach (the first and
+    last cell centres lie 21 px inside the border for the backbone of Fig. 2).
+    """
+
+    image_size: Tuple[int, int] = (158, 158)  # (width, height)
+    object_size_px: Tuple[int, int] = (22, 30)
+    hand_size_px: Tuple[int, int] = (28, 34)
+    hand_distance_px: Tuple[float, float] = (24.0, 64.0)  # fingertip to target centre
+    distractors: Tuple[int, int] = (1, 3)
+    search_distractors: Tuple[int, int] = (1, 3)
+    margin_px: float = 22.0
+    gap_px: float = 3.0  # free space between any two boxes
+    cone_half_angle_deg: float = 25.0  # no distractor centre this close to the pointing ray
+    attempts: int = 200
+
+
+@dataclass
+class ScenePair:
+    """One training or test sample; images are (H, W, 3) uint8 RGB.
+
+    ``search_xy``/``search_box`` are None when ``present`` is False (the target is absent).
+    """
+
+    exemplar: np.ndarray
+    search: np.ndarray
+    target_xy: Point
+    target_box: Box
+    search_xy: Optional[Point]
+    search_box: Optional[Box]
+    present: bool
+    fingertip_xy: Point
+    pointing_deg: float
+    target_name: str
+
+
+def resize_longer(rgba: np.ndarray, size_px: int) -> np.ndarray:
+    """Resize (H, W, 4) so that its longer side is ``size_px``, keeping the aspect ratio."""
+    h, w = rgba.shape[:2]
+    scale = size_px / max(h, w)
+    shape = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return cv2.resize(rgba, shape, interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)
+
+
+def paste_sprite(canvas_rgb: np.ndarray, sprite_rgba: np.ndarray, centre_xy: Point,
+                 size_px: Optional[int] = None) -> Box:
+    """Alpha-composite a sprite onto ``canvas_rgb`` (H, W, 3) uint8 in place; return its box.
+
+    The sprite is resized to ``size_px`` (longer side) unless that is None, placed with its
+    centre at ``centre_xy`` (rounded to whole pixels) and clipped at the canvas border. The box
+    is the sprite's full extent, clipping ignored.
+    """
+    sprite = sprite_rgba if size_px is None else resize_longer(sprite_rgba, size_px)
+    h, w = sprite.shape[:2]
+    x0, y0 = int(round(centre_xy[0] - w / 2)), int(round(centre_xy[1] - h / 2))
+    cx0, cy0 = max(x0, 0), max(y0, 0)
+    cx1, cy1 = min(x0 + w, canvas_rgb.shape[1]), min(y0 + h, canvas_rgb.shape[0])
+    if cx1 > cx0 and cy1 > cy0:
+        part = sprite[cy0 - y0:cy1 - y0, cx0 - x0:cx1 - x0].astype(np.float32)
+        alpha = part[:, :, 3:] / 255.0
+        region = canvas_rgb[cy0:cy1, cx0:cx1].astype(np.float32)
+        canvas_rgb[cy0:cy1, cx0:cx1] = (part[:, :, :3] * alpha + region * (1 - alpha) + 0.5
+                                        ).astype(np.uint8)
+    return (float(x0), float(y0), float(x0 + w), float(y0 + h))
+
+
+def unit(angle_deg: float) -> np.ndarray:
+    """Return the unit vector (x, y) of an angle in the module's convention."""
+    a = math.radians(angle_deg)
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def fingertip(rgba: np.ndarray, direction_deg: float) -> np.ndarray:
+    """Locate the tip (x, y) of an unrotated hand finger: its extreme opaque pixels on the ray."""
+    ys, xs = np.nonzero(rgba[:, :, 3] > 127)
+    points = np.stack([xs + 0.5, ys + 0.5], axis=1)
+    reach = points @ unit(direction_deg)
+    return points[reach >= reach.max() - 1.5].mean(axis=0)
+
+
+def rotated_hand_with_tip(hand: HandSprite, pointing_deg: float,
+                          size_px: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (rgba, fingertip_xy): the hand at ``size_px`` turned to point along ``pointing_deg``.
+
+    The canvas grows so that nothing is clipped; ``fingertip_xy`` is in that image's pixels.
+    """
+    rgba = resize_longer(hand.rgba, size_px)
+    h, w = rgba.shape[:2]
+    side = int(math.ceil(math.hypot(h, w))) + 2
+    centre = np.array([side / 2, side / 2])
+    # cv2 turns counter-clockwise on the screen for positive angles: ours turn clockwise.
+    turn = pointing_deg - hand.direction_deg
+    matrix = cv2.getRotationMatrix2D((w / 2, h / 2), -turn, 1.0)
+    matrix[:, 2] += centre - np.array([w / 2, h / 2])
+    rotated = cv2.warpAffine(rgba, matrix, (side, side), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+    tip = matrix[:, :2] @ fingertip(rgba, hand.direction_deg) + matrix[:, 2]
+    return rotated, tip
+
+
+def rotated_hand(hand: HandSprite, pointing_deg: float, size_px: int) -> np.ndarray:
+    """Return the hand as (S, S, 4) RGBA at ``size_px``, its fingertip along ``pointing_deg``."""
+    return rotated_hand_with_tip(hand, pointing_deg, size_px)[0]
+
+
+def backdrop(rng: np.random.Generator, size: Tuple[int, int]) -> np.ndarray:
+    """Return a (H, W, 3) uint8 backdrop: a two-colour gradient, soft texture and pixel noise."""
+    w, h = size
+    colours = rng.uniform(0, 255, size=(2, 3))
+    direction = unit(rng.uniform(0, 360))
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    ramp = (xx * direction[0] + yy * direction[1]) / max(w, h)
+    ramp = (ramp - ramp.min()) / max(float(np.ptp(ramp)), 1e-6) * rng.uniform(0, 1)
+    image = colours[0] + ramp[:, :, None] * (colours[1] - colours[0])
+    coarse = rng.normal(0, rng.uniform(0, 30), size=(6, 6, 3)).astype(np.float32)
+    image += cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC)
+    image += rng.normal(0, rng.uniform(0, 10), size=(h, w, 3))
+    return np.clip(image, 0, 255).astype(np.uint8)
+
+
+def boxes_clear(box: Box, others: Sequence[Box], gap: float) -> bool:
+    """Whether ``box`` keeps at least ``gap`` pixels from every box in ``others``."""
+    return all(box[0] >= o[2] + gap or o[0] >= box[2] + gap or
+               box[1] >= o[3] + gap or o[1] >= box[3] + gap for o in others)
+
+
+def centred_box(centre: Point, shape: Tuple[int, int]) -> Box:
+    """Return the box :func:`paste_sprite` gives a sprite of ``shape`` (h, w) at ``centre``."""
+    h, w = shape
+    x0, y0 = round(centre[0] - w / 2), round(centre[1] - h / 2)
+    return (float(x0), float(y0), float(x0 + w), float(y0 + h))
+
+
+def box_centre(box: Box) -> Point:
+    """Return the centre of a box."""
+    return ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)
+
+
+class SceneGenerator:
+    """Deterministic pointing scenes from object and hand sprites (see the module docstring)."""
+
+    def __init__(self, objects: Sequence[Sprite], hands: Sequence[HandSprite],
+                 config: SceneConfig = SceneConfig()) -> None:
+        """Keep the sprites; at least two objects (a target and a distractor) are needed."""
+        if len(objects) < 2 or not hands:
+            raise ValueError('a scene needs at least two object sprites and one hand sprite')
+        self.objects = list(objects)
+        self.hands = list(hands)
+        self.config = config
+        self.identities = [identity_key(s.name) for s in self.objects]
+
+    def pick_objects(self, rng: np.random.Generator, count: int,
+                     exclude: str) -> List[Tuple[int, np.ndarray]]:
+        """Return ``count`` (index, resized rgba) objects whose identity is not ``exclude``."""
+        chosen = []
+        while len(chosen) < count:
+            index = int(rng.integers(len(self.objects)))
+            if self.identities[index] != exclude:
+                size = int(rng.integers(self.config.object_size_px[0],
+                                        self.config.object_size_px[1] + 1))
+                chosen.append((index, resize_longer(self.objects[index].rgba, size)))
+        return chosen
+
+    def free_centre(self, rng: np.random.Generator, shape: Tuple[int, int], taken: List[Box],
+                    allowed=lambda centre: True) -> Optional[Box]:
+        """Return a box for a sprite of ``shape`` clear of ``taken``, or None after many tries."""
+        c = self.config
+        w, h = c.image_size
+        for _ in range(c.attempts):
+            centre = (rng.uniform(c.margin_px, w - c.margin_px),
+                      rng.uniform(c.margin_px, h - c.margin_px))
+            box = centred_box(centre, shape)
+            if boxes_clear(box, taken, c.gap_px) and allowed(box_centre(box)):
+                return box
+        return None
+
+    def place_hand(self, rng: np.random.Generator, target_box: Box):
+        """Return (rgba, centre, box, fingertip, angle) of a hand pointing at the target, or None.
+
+        The fingertip lies ``hand_distance_px`` from the target centre, back along the pointing
+        direction; the whole hand stays inside the image and clear of the target.
+        """
+        c = self.config
+        w, h = c.image_size
+        hand = self.hands[int(rng.integers(len(self.hands)))]
+        size = int(rng.integers(c.hand_size_px[0], c.hand_size_px[1] + 1))
+        target = np.array(box_centre(target_box))
+        for _ in range(c.attempts):
+            angle = float(rng.uniform(-180, 180))
+            rgba, tip = rotated_hand_with_tip(hand, angle, size)
+            tip_xy = target - unit(angle) * rng.uniform(*c.hand_distance_px)
+            centre = tip_xy - tip + np.array(rgba.shape[1::-1]) / 2
+            ys, xs = np.nonzero(rgba[:, :, 3] > 0)
+            origin = np.round(centre - np.array(rgba.shape[1::-1]) / 2)
+            box = (origin[0] + xs.min(), origin[1] + ys.min(),
+                   origin[0] + xs.max() + 1, origin[1] + ys.max() + 1)
+            inside = box[0] >= 0 and box[1] >= 0 and box[2] <= w and box[3] <= h
+            if inside and boxes_clear(box, [target_box], c.gap_px):
+                return rgba, (float(centre[0]), float(centre[1])), box, tip_xy, angle
+        return None
+
+    def off_cone(self, tip_xy: np.ndarray, angle: float):
+        """Return a test: whether a centre lies outside the cone around the pointing ray."""
+        cosine = math.cos(math.radians(self.config.cone_half_angle_deg))
+        ray = unit(angle)
+
+        def allowed(centre: Point) -> bool:
+            offset = np.array(centre) - tip_xy
+            return float(offset @ ray) < cosine * float(np.linalg.norm(offset))
+        return allowed
+
+    def exemplar(self, rng: np.random.Generator):
+        """Draw an exemplar; return (image, target index, box, fingertip, angle) or None."""
+        c = self.config
+        image = backdrop(rng, c.image_size)
+        target_index, target_rgba = self.pick_objects(rng, 1, exclude='')[0]
+        target_box = self.free_centre(rng, target_rgba.shape[:2], [])
+        placed = None if target_box is None else self.place_hand(rng, target_box)
+        if placed is None:
+            return None
+        hand_rgba, hand_centre, hand_box, tip_xy, angle = placed
+        taken = [target_box, hand_box]
+        count = int(rng.integers(c.distractors[0], c.distractors[1] + 1))
+        for _, rgba in self.pick_objects(rng, count, self.identities[target_index]):
+            box = self.free_centre(rng, rgba.shape[:2], taken, self.off_cone(tip_xy, angle))
+            if box is None:
+                return None
+            taken.append(box)
+            paste_sprite(image, rgba, box_centre(box))
+        paste_sprite(image, target_rgba, box_centre(target_box))
+        paste_sprite(image, hand_rgba, hand_centre)
+        return image, target_index, target_box, tip_xy, angle
+
+    def search(self, rng: np.random.Generator, target_index: int, present: bool):
+        """Draw a search scene; return (image, target box or None) or None if it did not fit."""
+        c = self.config
+        image = backdrop(rng, c.image_size)
+        taken: List[Box] = []
+        target_box = None
+        if present:
+            size = int(rng.integers(c.object_size_px[0], c.object_size_px[1] + 1))
+            rgba = resize_longer(self.objects[target_index].rgba, size)
+            target_box = self.free_centre(rng, rgba.shape[:2], taken)
+            if target_box is None:
+                return None
+            taken.append(target_box)
+            paste_sprite(image, rgba, box_centre(target_box))
+        count = int(rng.integers(c.search_distractors[0], c.search_distractors[1] + 1))
+        for _, rgba in self.pick_objects(rng, count, self.identities[target_index]):
+            box = self.free_centre(rng, rgba.shape[:2], taken)
+            if box is None:
+                return None
+            taken.append(box)
+            paste_sprite(image, rgba, box_centre(box))
+        return image, target_box
+
+    def pair(self, seed: int, index: int, present: bool = True) -> ScenePair:
+        """Return pair ``index`` of stream ``seed``; ``present`` puts the target in the search."""
+        rng = np.random.default_rng([seed, index])
+        # A crowded draw is redrawn from the same stream: still deterministic.
+        for _ in range(self.config.attempts):
+            drawn = self.exemplar(rng)
+            if drawn is None:
+                continue
+            image, target_index, target_box, tip_xy, angle = drawn
+            found = self.search(rng, target_index, present)
+            if found is not None:
+                break
+        else:
+            raise ValueError('scene config %s leaves no room for the objects and the hand'
+                             % (self.config,))
+        search_image, search_box = found
+        return ScenePair(image, search_image, box_centre(target_box), target_box,
+                         None if search_box is None else box_centre(search_box), search_box,
+                         present, (float(tip_xy[0]), float(tip_xy[1])), angle,
+                         self.objects[target_index].name)
