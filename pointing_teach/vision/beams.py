@@ -1,0 +1,90 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Beam-shaped attention modulation maps (Fig. 3 of the paper) and their differentiable selection.
+
+For a feature map of h x w cells, the paper's bank holds one map per (orientation k, hand cell c):
+value ``inside`` at the cells q within a beam of ``beam_width_deg`` leaving c along orientation
+k, ``outside`` elsewhere; the hand's cell is inside its own beam. Orientation k points along
+``k * 360 / orientations`` degrees (0 = +x right, 90 = +y down, as in
+:mod:`pointing_teach.vision.scenes`).
+
+Whether q is inside depends only on the offset q - c, so the bank is a translated kernel, and its
+expectation under the hand-position distribution p_h(c) and orientation distribution p_o(k),
+
+    x_m(q) = sum_k sum_c p_o(k) p_h(c) bank[k, c, q],
+
+is a convolution of p_h with sum_k p_o(k) kernel_k. It is computed with FFTs, so a 640x480 frame
+(a 150 x 110 map, whose explicit bank would need 6.5 G values) costs milliseconds;
+:func:`beam_bank` builds the explicit bank for small maps and tests.
+"""
+
+import math
+
+import numpy as np
+import torch
+
+
+def beam_kernels(h: int, w: int, orientations: int, beam_width_deg: float) -> torch.Tensor:
+    """Return (orientations, 2h-1, 2w-1) float 0/1 masks; index [k, dy+h-1, dx+w-1] is offset.
+
+    1 means the offset (dx, dy) lies within half the beam width of orientation k (or is 0).
+    """
+    dy = torch.arange(-(h - 1), h, dtype=torch.float64)[:, None].expand(2 * h - 1, 2 * w - 1)
+    dx = torch.arange(-(w - 1), w, dtype=torch.float64)[None, :].expand(2 * h - 1, 2 * w - 1)
+    direction = torch.atan2(dy, dx)
+    centres = torch.arange(orientations, dtype=torch.float64) * (2 * math.pi / orientations)
+    # Wrap the angular difference into (-pi, pi] before comparing with half the beam width.
+    difference = torch.remainder(direction[None] - centres[:, None, None] + math.pi,
+                                 2 * math.pi) - math.pi
+    inside = difference.abs() <= math.radians(beam_width_deg) / 2 + 1e-9
+    inside |= (dx == 0) & (dy == 0)
+    return inside.float()
+
+
+def beam_bank(h: int, w: int, orientations: int = 24, beam_width_deg: float = 30.0,
+              inside: float = 0.0, outside: float = -2.0) -> torch.Tensor:
+    """Return the explicit bank (orientations, h*w, h, w); hand cell c is row * w + col."""
+    kernels = beam_kernels(h, w, orientations, beam_width_deg)
+    maps = torch.empty(orientations, h * w, h, w)
+    for row in range(h):
+        for col in range(w):
+            # The map of hand cell (row, col) is the kernel window whose offset 0 lands there.
+            window = kernels[:, h - 1 - row:2 * h - 1 - row, w - 1 - col:2 * w - 1 - col]
+            maps[:, row * w + col] = outside + (inside - outside) * window
+    return maps
+
+
+def soft_modulation(hand_position: torch.Tensor, orientation: torch.Tensor,
+                    beam_width_deg: float = 30.0, inside: float = 0.0,
+                    outside: float = -2.0) -> torch.Tensor:
+    """Return x_m (B, h, w): the bank's expectation under the hand distributions.
+
+    ``hand_position`` is p_h (B, h, w), summing to 1 over the cells; ``orientation`` is p_o
+    (B, K), summing to 1 over the K orientations. Differentiable in both.
+    """
+    b, h, w = hand_position.shape
+    kernels = beam_kernels(h, w, orientation.shape[1], beam_width_deg).to(hand_position)
+    kernel = torch.einsum('bk,kyx->byx', orientation, kernels)
+    size = (3 * h - 2, 3 * w - 2)  # full linear convolution, no circular wrap
+    product = torch.fft.rfft2(hand_position, s=size) * torch.fft.rfft2(kernel, s=size)
+    inside_probability = torch.fft.irfft2(product, s=size)[:, h - 1:2 * h - 1, w - 1:2 * w - 1]
+    return outside + (inside - outside) * inside_probability
+
+
+def circular_mean_deg(weights: np.ndarray) -> float:
+    """Return the mean angle (degrees) of a distribution (K,) over the K beam orientations."""
+    angles = np.arange(len(weights)) * (2 * np.pi / len(weights))
+    return float(np.degrees(np.arctan2((weights * np.sin(angles)).sum(),
+                                       (weights * np.cos(angles)).sum())))

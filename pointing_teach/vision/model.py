@@ -1,0 +1,215 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The network of the paper's section III and its baselines, for any input size >= 42 px.
+
+Backbone (Fig. 2), all 3x3 convolutions "valid" (no padding), ELU after each:
+16-32-64, maxpool 2, 64-128, maxpool 2, 256-512-1024 channels, each multiplied by
+``ModelConfig.width`` (never below ``min_channels``). A 158x158 image gives a 30x30 map. The
+standard receptive-field count for this stack is 42 px (the paper states 34); the output stride
+is 4 px and cell (row i, col j) is centred on pixel (4 j + 21, 4 i + 21) (continuous coordinates
+of :mod:`pointing_teach.vision.scenes`).
+
+Shapes: images (B, 3, H, W) float in [0, 1]; x_f (B, C, h, w); x_o, x_hp (B, h, w);
+x_ho (B, K, h, w); K orientations.
+"""
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Dict, Tuple
+
+import torch
+from torch import nn
+import torch.nn.functional as F
+
+from pointing_teach.vision.beams import soft_modulation
+
+BASE_CHANNELS = (16, 32, 64, 64, 128, 256, 512, 1024)
+POOL_AFTER = (2, 4)  # max-pool after the 3rd and the 5th convolution
+STRIDE = 4
+CELL_OFFSET = 21.0
+RECEPTIVE_FIELD = 42
+HEADS = ('pointing', 'fc', 'conv')
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Architecture hyper-parameters; stored with the weights and checked when loading.
+
+    ``head`` is 'pointing' (the paper's model; ``modulation=False`` gives the Siamese baseline
+    without attention modulation), 'fc' or 'conv' (the Table I baselines, which need
+    ``input_size`` x ``input_size`` images).
+    """
+
+    width: float = 1.0
+    min_channels: int = 8
+    orientations: int = 24
+    beam_width_deg: float = 30.0
+    beam_inside: float = 0.0
+    beam_outside: float = -2.0
+    modulation: bool = True
+    head: str = 'pointing'
+    input_size: int = 158
+    # Fixed factor on the 1x1 bottleneck logits and the finder response: the same function
+    # class as the paper, but the spatial softmaxes sharpen ``logit_gain`` times faster.
+    logit_gain: float = 1.0
+
+    def channels(self) -> Tuple[int, ...]:
+        """Return the backbone's channel counts after the width multiplier."""
+        return tuple(max(self.min_channels, int(round(c * self.width))) for c in BASE_CHANNELS)
+
+    def to_dict(self) -> Dict[str, object]:
+        """Return the config as plain JSON-able values."""
+        return asdict(self)
+
+
+def feature_size(size: int) -> int:
+    """Return the feature-map length for an input length (valid convs, two 2x2 pools)."""
+    return ((size - 6) // 2 - 4) // 2 - 6
+
+
+class Backbone(nn.Module):
+    """The "Conv" block of Fig. 2: (B, 3, H, W) -> x_f (B, C, h, w)."""
+
+    def __init__(self, channels: Tuple[int, ...]) -> None:
+        """Build the valid 3x3 convolutions with ELU and the two max-pools."""
+        super().__init__()
+        layers, previous = [], 3
+        for index, count in enumerate(channels):
+            layers += [nn.Conv2d(previous, count, 3), nn.ELU()]
+            if index in POOL_AFTER:
+                layers.append(nn.MaxPool2d(2))
+            previous = count
+        self.layers = nn.Sequential(*layers)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """Return x_f; inputs smaller than the receptive field are refused."""
+        if min(images.shape[-2:]) < RECEPTIVE_FIELD:
+            raise ValueError('input %s is smaller than the %d px receptive field'
+                             % (tuple(images.shape[-2:]), RECEPTIVE_FIELD))
+        return self.layers(images)
+
+
+def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
+    """Return (B, 2) expected (x, y) in pixels of a (B, h, w) distribution over cells."""
+    h, w = weights.shape[-2:]
+    cols = torch.arange(w, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
+    rows = torch.arange(h, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
+    return torch.stack([(weights.sum(1) * cols).sum(-1), (weights.sum(2) * rows).sum(-1)], -1)
+
+
+def spatial_softmax(logits: torch.Tensor) -> torch.Tensor:
+    """Softmax of (B, h, w) over all cells."""
+    return F.softmax(logits.flatten(1), dim=1).view_as(logits)
+
+
+class PointingNet(nn.Module):
+    """The attention-modulated localizer and Siamese finder of the paper (``head='pointing'``)."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        """Build the backbone, the three 1x1 bottlenecks and the presence calibration."""
+        super().__init__()
+        self.config = config
+        channels = config.channels()
+        self.backbone = Backbone(channels)
+        self.objectness = nn.Conv2d(channels[-1], 1, 1)
+        self.hand_position = nn.Conv2d(channels[-1], 1, 1)
+        self.hand_orientation = nn.Conv2d(channels[-1], config.orientations, 1)
+        # Beyond the paper: "is the object here" = sigmoid(scale * (max cosine - bias)).
+        self.presence = nn.Parameter(torch.tensor([10.0, 0.5]))
+
+    @property
+    def feature_dim(self) -> int:
+        """Length of the object feature f."""
+        return self.config.channels()[-1]
+
+    def teach(self, images: torch.Tensor) -> Dict[str, torch.Tensor]:
+        """Localize the pointed-at object in exemplars (B, 3, H, W).
+
+        Returns x_f, x_o, x_m, x_o* (attention), p_h, p_o (B, K), hand_xy (B, 2), target_xy
+        (B, 2) in pixels and the feature f (B, C).
+        """
+        x_f = self.backbone(images)
+        gain = self.config.logit_gain
+        x_o = gain * self.objectness(x_f)[:, 0]
+        p_h = spatial_softmax(gain * self.hand_position(x_f)[:, 0])
+        # The orientation is read where the hand is: attention-pool x_ho with p_h (as Eq. 4).
+        orientation_logits = torch.einsum('bkyx,byx->bk', gain * self.hand_orientation(x_f), p_h)
+        p_o = F.softmax(orientation_logits, dim=1)
+        if self.config.modulation:
+            x_m = soft_modulation(p_h, p_o, self.config.beam_width_deg,
+                                  self.config.beam_inside, self.config.beam_outside)
+        else:
+            x_m = torch.zeros_like(x_o)
+        attention = spatial_softmax(x_o + x_m)
+        feature = torch.einsum('bcyx,byx->bc', x_f, attention)
+        return {'x_f': x_f, 'x_o': x_o, 'x_m': x_m, 'attention': attention, 'p_h': p_h,
+                'p_o': p_o, 'hand_xy': soft_argmax(p_h), 'target_xy': soft_argmax(attention),
+                'feature': feature}
+
+    def find(self, images: torch.Tensor, feature: torch.Tensor) -> Dict[str, torch.Tensor]:
+        """Localize the object of ``feature`` (B, C) in search images (B, 3, H, W).
+
+        Returns the response (B, h, w) (f as a 1x1 filter, times logit_gain / sqrt(C)), its softmax
+        ``attention``, ``target_xy`` (B, 2) and ``presence`` (B,) in [0, 1].
+        """
+        x_f = self.backbone(images)
+        response = torch.einsum('bcyx,bc->byx', x_f, feature) * (
+            self.config.logit_gain / math.sqrt(x_f.shape[1]))
+        attention = spatial_softmax(response)
+        cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
+                              F.normalize(feature, dim=1)).flatten(1).max(1).values
+        presence = torch.sigmoid(self.presence[0] * (cosine - self.presence[1]))
+        return {'response': response, 'attention': attention,
+                'target_xy': soft_argmax(attention), 'presence': presence}
+
+
+class RegressionNet(nn.Module):
+    """The Table I baselines: an FC or a Conv head regressing (x, y) from x_f (fixed size)."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        """Build the backbone and the head named by ``config.head`` (scaled by the width)."""
+        super().__init__()
+        self.config = config
+        channels = config.channels()
+        self.backbone = Backbone(channels)
+        side = feature_size(config.input_size)
+
+        def scaled(count: int) -> int:
+            return max(config.min_channels, int(round(count * config.width)))
+        if config.head == 'fc':
+            self.head = nn.Sequential(
+                nn.Flatten(), nn.Linear(channels[-1] * side * side, scaled(1024)), nn.ELU(),
+                nn.Linear(scaled(1024), scaled(256)), nn.ELU(), nn.Linear(scaled(256), 2))
+        else:
+            wide = scaled(2048)
+            convs, previous = [], channels[-1]
+            for index in range(5):
+                convs += [nn.Conv2d(previous, wide, 3), nn.ELU()]
+                if index in (0, 2):
+                    convs.append(nn.MaxPool2d(2))
+                previous = wide
+            self.head = nn.Sequential(*convs, nn.AdaptiveAvgPool2d(1), nn.Flatten(),
+                                      nn.Linear(wide, 2))
+
+    def teach(self, images: torch.Tensor) -> Dict[str, torch.Tensor]:
+        """Return ``target_xy`` (B, 2) in pixels; the head predicts it in units of the image."""
+        return {'target_xy': self.head(self.backbone(images)) * self.config.input_size}
+
+
+def build_model(config: ModelConfig) -> nn.Module:
+    """Return the network for ``config`` (randomly initialised)."""
+    if config.head not in HEADS:
+        raise ValueError('head must be one of %s, not %r' % (HEADS, config.head))
+    return PointingNet(config) if config.head == 'pointing' else RegressionNet(config)

@@ -1,0 +1,101 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Shipped-weights files: one ``torch.save`` dict of plain values, read with ``weights_only=True``.
+
+Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
+:class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
+``metrics`` (training and evaluation figures) and ``state_dict``.
+"""
+
+import dataclasses
+import hashlib
+import os
+from typing import Any, Dict, Optional, Tuple
+
+import torch
+from torch import nn
+
+from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.scenes import SceneConfig
+
+FORMAT = 1
+SHIPPED = os.path.join(os.path.dirname(__file__), 'weights', 'pointing_model.pt')
+
+
+class WeightsError(RuntimeError):
+    """A weights file that cannot be used; the message says why."""
+
+
+def file_sha256(path: str) -> str:
+    """Return the hex SHA-256 of a file."""
+    digest = hashlib.sha256()
+    with open(path, 'rb') as stream:
+        for block in iter(lambda: stream.read(1 << 20), b''):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
+    """Rebuild a :class:`SceneConfig` (tuples come back from lists)."""
+    return SceneConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+
+def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: float,
+                 metrics: Dict[str, Any]) -> None:
+    """Write ``model`` with its configs, presence threshold and metrics to ``path``."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    torch.save({'format': FORMAT, 'model': model.config.to_dict(),
+                'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
+                'metrics': metrics,
+                'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
+               path)
+
+
+def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = None
+                 ) -> Tuple[nn.Module, Dict[str, Any]]:
+    """Return (model in eval mode, file dict without the state) from ``path`` (None = shipped).
+
+    Raises :class:`WeightsError` for a missing file, an unknown format, a config that differs
+    from ``expected`` (when given) or tensors that do not fit the config.
+    """
+    path = SHIPPED if path is None else path
+    if not os.path.isfile(path):
+        raise WeightsError('weights file %s not found' % path)
+    try:
+        stored = torch.load(path, map_location='cpu', weights_only=True)
+    except Exception as error:  # pickle, zip or torch errors all mean "not our file"
+        raise WeightsError('%s is not a weights file of this package (%s)' % (path, error))
+    if not isinstance(stored, dict) or stored.get('format') != FORMAT:
+        raise WeightsError('%s has an unknown layout (expected format %d)' % (path, FORMAT))
+    fields = {f.name for f in dataclasses.fields(ModelConfig)}
+    if set(stored['model']) != fields:
+        raise WeightsError('%s was saved with model config keys %s; this code expects %s'
+                           % (path, sorted(stored['model']), sorted(fields)))
+    config = ModelConfig(**stored['model'])
+    if expected is not None and config != expected:
+        differences = ['%s=%r (expected %r)' % (k, v, getattr(expected, k))
+                       for k, v in config.to_dict().items() if getattr(expected, k) != v]
+        raise WeightsError('%s does not match the expected model config: %s'
+                           % (path, ', '.join(differences)))
+    model = build_model(config)
+    try:
+        model.load_state_dict(stored['state_dict'])
+    except RuntimeError as error:
+        raise WeightsError('%s does not fit its own config %s: %s'
+                           % (path, config, str(error).splitlines()[0]))
+    model.eval()
+    info = {k: v for k, v in stored.items() if k != 'state_dict'}
+    info['sha256'] = file_sha256(path)
+    return model, info

@@ -1,0 +1,160 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Beam geometry, soft selection, soft-argmax, shapes and weights files of the vision model."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from pointing_teach.vision.beams import beam_bank, beam_kernels, soft_modulation
+from pointing_teach.vision.model import (build_model, feature_size, ModelConfig, soft_argmax,
+                                         spatial_softmax)
+from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.weights_io import load_weights, save_weights, WeightsError
+
+TINY = ModelConfig(width=0.0625, min_channels=4)
+
+
+def kernel_value(kernels: torch.Tensor, k: int, dx: int, dy: int, h: int, w: int) -> float:
+    """Return the mask of orientation ``k`` at offset (dx, dy)."""
+    return float(kernels[k, dy + h - 1, dx + w - 1])
+
+
+def test_beam_geometry_known_cells() -> None:
+    h, w = 9, 11
+    kernels = beam_kernels(h, w, 24, 30.0)
+    # Orientation 0 points along +x: 11.3 deg off the axis is inside, 21.8 deg is not.
+    assert kernel_value(kernels, 0, 5, 0, h, w) == 1
+    assert kernel_value(kernels, 0, 5, 1, h, w) == 1
+    assert kernel_value(kernels, 0, 5, 2, h, w) == 0
+    assert kernel_value(kernels, 0, -5, 0, h, w) == 0
+    # Orientation 6 is 90 deg: +y, down in the image; orientation 18 is up.
+    assert kernel_value(kernels, 6, 0, 4, h, w) == 1
+    assert kernel_value(kernels, 6, 0, -4, h, w) == 0
+    assert kernel_value(kernels, 18, 0, -4, h, w) == 1
+    # Orientation 3 is 45 deg: the diagonal down-right.
+    assert kernel_value(kernels, 3, 3, 3, h, w) == 1
+    assert kernel_value(kernels, 3, 3, -3, h, w) == 0
+    # The hand's own cell is inside every beam.
+    assert kernels[:, h - 1, w - 1].eq(1).all()
+
+
+def test_bank_maps_hold_inside_and_outside_values() -> None:
+    bank = beam_bank(5, 6, inside=0.0, outside=-2.0)
+    assert bank.shape == (24, 30, 5, 6)
+    assert set(torch.unique(bank).tolist()) == {0.0, -2.0}
+    # Hand at row 2, col 0 pointing right: the cells to its right on the same row are inside.
+    assert bank[0, 2 * 6 + 0, 2].eq(0.0).all()
+    assert bank[0, 2 * 6 + 0, 0, 3] == -2.0
+
+
+@pytest.mark.parametrize('h,w,row,col,k', [(5, 7, 2, 3, 6), (6, 4, 0, 3, 13), (3, 3, 1, 1, 0)])
+def test_one_hot_soft_selection_equals_the_hand_picked_map(h, w, row, col, k) -> None:
+    position = torch.zeros(1, h, w)
+    position[0, row, col] = 1
+    orientation = torch.zeros(1, 24)
+    orientation[0, k] = 1
+    selected = soft_modulation(position, orientation, 30.0, 0.0, -2.0)
+    assert torch.allclose(selected[0], beam_bank(h, w)[k, row * w + col], atol=1e-5)
+
+
+def test_soft_selection_is_the_expectation_over_the_bank() -> None:
+    generator = torch.Generator().manual_seed(0)
+    position = spatial_softmax(torch.randn(2, 4, 5, generator=generator))
+    orientation = torch.softmax(torch.randn(2, 24, generator=generator), 1)
+    expected = torch.einsum('bk,bc,kcyx->byx', orientation, position.flatten(1),
+                            beam_bank(4, 5, outside=-3.0))
+    assert torch.allclose(soft_modulation(position, orientation, outside=-3.0), expected,
+                          atol=1e-5)
+
+
+def test_soft_argmax_of_known_maps() -> None:
+    weights = torch.zeros(2, 30, 30)
+    weights[0, 4, 7] = 1.0  # row 4, col 7
+    weights[1, 0, 0] = weights[1, 2, 2] = 0.5
+    xy = soft_argmax(weights)
+    assert xy[0].tolist() == [4 * 7 + 21.0, 4 * 4 + 21.0]
+    assert xy[1].tolist() == [25.0, 25.0]
+
+
+def test_native_size_gives_the_papers_30_by_30_map() -> None:
+    assert feature_size(158) == 30
+    assert feature_size(42) == 1
+
+
+@pytest.mark.parametrize('height,width', [(42, 42), (63, 97), (101, 58)])
+def test_odd_input_shapes(height, width) -> None:
+    net = build_model(TINY).eval()
+    with torch.inference_mode():
+        taught = net.teach(torch.rand(2, 3, height, width))
+        found = net.find(torch.rand(1, 3, width, height), taught['feature'][:1])
+    assert taught['attention'].shape == (2, feature_size(height), feature_size(width))
+    assert taught['x_m'].shape == taught['x_o'].shape == taught['attention'].shape
+    assert taught['feature'].shape == (2, net.feature_dim)
+    assert found['response'].shape == (1, feature_size(width), feature_size(height))
+    assert torch.allclose(taught['attention'].sum((1, 2)), torch.ones(2))
+
+
+def test_smaller_than_the_receptive_field_is_refused() -> None:
+    with pytest.raises(ValueError, match='receptive field'):
+        build_model(TINY).teach(torch.rand(1, 3, 41, 80))
+
+
+def test_width_multiplier_and_minimum_channels() -> None:
+    assert ModelConfig().channels() == (16, 32, 64, 64, 128, 256, 512, 1024)
+    assert ModelConfig(width=0.125, min_channels=8).channels() == (8, 8, 8, 8, 16, 32, 64, 128)
+
+
+@pytest.mark.parametrize('head', ['fc', 'conv'])
+def test_baseline_heads_regress_a_point(head) -> None:
+    net = build_model(dataclasses.replace(TINY, head=head)).eval()
+    assert net.teach(torch.rand(3, 3, 158, 158))['target_xy'].shape == (3, 2)
+
+
+def test_weights_round_trip(tmp_path) -> None:
+    net = build_model(TINY).eval()
+    path = str(tmp_path / 'w.pt')
+    save_weights(path, net, SceneConfig(), 0.42, {'note': 'test'})
+    loaded, info = load_weights(path, expected=TINY)
+    images = torch.rand(1, 3, 60, 70)
+    with torch.inference_mode():
+        assert torch.equal(net.teach(images)['feature'], loaded.teach(images)['feature'])
+    assert info['threshold'] == 0.42 and info['metrics'] == {'note': 'test'}
+    assert len(info['sha256']) == 64
+
+
+def test_mismatched_or_foreign_weights_are_refused(tmp_path) -> None:
+    path = str(tmp_path / 'w.pt')
+    save_weights(path, build_model(TINY), SceneConfig(), 0.5, {})
+    with pytest.raises(WeightsError, match='width=0.0625 \\(expected 0.125\\)'):
+        load_weights(path, expected=dataclasses.replace(TINY, width=0.125))
+    foreign = tmp_path / 'foreign.pt'
+    torch.save({'format': 1, 'model': TINY.to_dict(), 'state_dict': {'x': torch.zeros(1)},
+                'scene': {}, 'threshold': 0.5, 'metrics': {}}, str(foreign))
+    with pytest.raises(WeightsError, match='does not fit'):
+        load_weights(str(foreign))
+    (tmp_path / 'junk.pt').write_bytes(b'not a torch file')
+    with pytest.raises(WeightsError, match='not a weights file'):
+        load_weights(str(tmp_path / 'junk.pt'))
+    with pytest.raises(WeightsError, match='not found'):
+        load_weights(str(tmp_path / 'missing.pt'))
+
+
+def test_modulation_can_be_switched_off() -> None:
+    net = build_model(dataclasses.replace(TINY, modulation=False)).eval()
+    with torch.inference_mode():
+        assert np.all(net.teach(torch.rand(1, 3, 60, 60))['x_m'].numpy() == 0)
