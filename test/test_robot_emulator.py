@@ -168,8 +168,8 @@ def test_a_motion_is_seen_midway_and_force_stop_halts_it_there():
 def test_homing_takes_its_time_and_ends_at_the_home_pose(client, emulator):
     client.request('ClearAllAlarmsState')
     client.request('SetHOMEParams', 210.0, 10.0, 20.0, 0.0)
+    assert not emulator.homed
     index, = client.request('SetHOMECmd', 0)
-    assert not emulator.homed or emulator.busy
     _wait_index(client, index, timeout=emulator.homing_seconds * FAST + 5.0)
     assert emulator.homed
     assert emulator.pose == pytest.approx((210.0, 10.0, 20.0, 0.0), abs=1e-3)
@@ -196,6 +196,24 @@ def test_a_failing_listener_does_not_stop_the_emulator(client, emulator):
     index, = client.request('SetEndEffectorSuctionCup', 1, 1)
     _wait_index(client, index)
     assert emulator.suction_on and client.request('GetDeviceSN') == ('EMU-0001',)
+
+
+def test_a_power_cycle_drops_the_suction_and_tells_the_listeners(tmp_path):
+    heard = []
+    with MagicianEmulator(time_scale=FAST, link=str(tmp_path / 'tty')) as emulator:
+        emulator.on_suction_change = lambda on, pose: heard.append(on)
+        client = SerialClient(emulator.port, reply_timeout=0.5)
+        client.open()
+        client.request('ClearAllAlarmsState')
+        _wait_index(client, client.request('SetEndEffectorSuctionCup', 1, 1)[0])
+        client.close()
+        emulator.hang_up()
+        emulator.plug_in(power_cycle=True)
+        deadline = time.monotonic() + 2.0
+        while len(heard) < 2 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert heard == [True, False] and not emulator.suction_on
+        assert emulator.alarms == [protocol.ALARM_RESET] and not emulator.homed
 
 
 def test_hang_up_and_plug_in_keep_a_stable_link(tmp_path):

@@ -64,6 +64,7 @@ class _Motion:
     segments: List[kinematics.Segment] = field(default_factory=list)
     durations: List[float] = field(default_factory=list)
     wait: float = 0.0
+    homing: bool = False
 
     @property
     def end_time(self) -> float:
@@ -92,8 +93,8 @@ class MagicianEmulator:
         self._joints = tuple(float(angle) for angle in joints)
         self._tool = (kinematics.SUCTION_CUP_OFFSET, 0.0, 0.0)
         self._home = (200.0, 0.0, 50.0, 0.0)
-        self._suction = (0, 0)
-        self._gripper = (0, 0)
+        self._suction = self._gripper = (0, 0)
+        self._events: List[Tuple[bool, kinematics.Pose]] = []  # suction changes to announce
         self._joint_params = (200.0,) * 4 + (200.0,) * 4
         self._coordinate_params = (200.0, 200.0, 200.0, 200.0)
         self._jump_params = (20.0, 150.0)
@@ -110,6 +111,10 @@ class MagicianEmulator:
         self._hung_up = threading.Event()
 
     def _power_up(self) -> None:
+        if self._suction[0] and self._suction[1]:
+            # The pump stops with the power: whatever the cup held falls.
+            self._events.append((False, kinematics.forward(self._joints, self._tool[0])))
+        self._suction = self._gripper = (0, 0)
         self._alarms = {protocol.ALARM_RESET}
         self._queue: Deque[Tuple[int, str, Tuple]] = deque()
         self._next_index = 0
@@ -203,7 +208,8 @@ class MagicianEmulator:
     def plug_in(self, power_cycle: bool = False) -> str:
         """Plug the cable back in (a new pty; the link points to it); return the port path.
 
-        With ``power_cycle`` the arm also restarts: reset alarm set, queue empty, not homed.
+        With ``power_cycle`` the arm also restarts: reset alarm set, queue empty, not homed,
+        suction off (announced to the listeners like any other change).
         """
         with self._lock:
             if power_cycle:
@@ -386,13 +392,14 @@ class MagicianEmulator:
 
     def _advance(self) -> None:
         """Finish the running command when its time is up and start the next ones."""
-        events = []
         with self._lock:
+            events, self._events = self._events, []
             now = self._clock()
             motion = self._motion
             if motion is not None and now >= motion.end_time:
                 if motion.segments:
                     self._joints = motion.segments[-1].end
+                self.homed = self.homed or motion.homing
                 self._current_index = max(self._current_index, motion.index)
                 self._motion = None
             while self._motion is None and self._running and not self._alarms and self._queue:
@@ -463,8 +470,8 @@ class MagicianEmulator:
         segment = kinematics.Segment(False, self._joints, home,
                                      kinematics.forward(self._joints, self._tool[0]),
                                      kinematics.forward(home, self._tool[0]))
-        self._motion = _Motion(index, now, [segment], [self.homing_seconds * self.time_scale])
-        self.homed = True
+        self._motion = _Motion(index, now, [segment], [self.homing_seconds * self.time_scale],
+                               homing=True)
 
     def _duration(self, segment: kinematics.Segment) -> float:
         """Real seconds a leg takes at the set speeds."""
