@@ -195,6 +195,7 @@ def test_suction_and_clear_alarms_services(dobot, arm, peer, spin_until):
     assert diagnostics[-1].status[0].level == DiagnosticStatus.ERROR
     answer = _call(spin_until, peer, SetBool, 'dobot/suction', data=True)
     assert not answer.success and '0x42 joint limit' in answer.message
+    assert 'nothing was sent' in answer.message and 'dobot/clear_alarms' in answer.message
     answer = _call(spin_until, peer, Trigger, 'dobot/clear_alarms')
     assert answer.success and '0x42' in answer.message and arm.alarms == []
 

@@ -39,7 +39,8 @@ from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot import protocol
 from pointing_teach.robot.kinematics import WorkspaceError
 from pointing_teach.robot.magician import (
-    DobotConnectionError, DobotError, DobotStoppedError, Magician, MotionSettings, TOOLS)
+    DobotAlarmError, DobotConnectionError, DobotError, DobotStoppedError, Magician,
+    MotionSettings, TOOLS)
 
 FRAME = 'magician_base'
 JOINT_NAMES = ['magician_joint_%d' % axis for axis in range(1, 5)]
@@ -318,6 +319,9 @@ class DobotNode(Node):
             response.message = 'refused, nothing was sent to the arm: %s' % error
         except DobotStoppedError as error:
             response.success, response.message = False, '%s (dobot/stop)' % error
+        except DobotAlarmError as error:
+            response.success = False
+            response.message = '%s with dobot/clear_alarms' % error
         except DobotError as error:
             self._lost(error)
             response.success, response.message = False, str(error)
