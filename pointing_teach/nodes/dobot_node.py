@@ -383,27 +383,28 @@ class DobotNode(Node):
         return self._moving(response, 'switching the suction %s' % word, suction)
 
     def _on_clear_alarms(self, request: Trigger.Request, response: Trigger.Response):
-        try:
-            cleared = self._ready_device().clear_alarms()
+        def clear(device: Magician) -> str:
+            cleared = device.clear_alarms()
             self._alarms = []
-            response.success = True
-            response.message = 'cleared: %s' % (
+            return 'cleared: %s' % (
                 '; '.join(map(protocol.describe_alarm, cleared)) or 'no alarm was active')
-        except (_Refused, DobotError) as error:
-            if isinstance(error, DobotError):
-                self._lost(error)
-            response.success, response.message = False, str(error)
-        return response
+        return self._control(response, 'clearing the alarms', clear)
 
     def _on_stop(self, request: Trigger.Request, response: Trigger.Response):
+        def stop(device: Magician) -> str:
+            device.stop()
+            return 'stopped; the queue is cleared'
+        return self._control(response, 'stopping', stop)
+
+    def _control(self, response, doing: str, action: Callable[[Magician], str]):
+        """Run ``action`` now, whatever else runs (no busy check); fill ``response``."""
         try:
-            self._ready_device().stop()
+            response.message = action(self._ready_device())
             response.success = True
-            response.message = 'stopped; the queue is cleared'
         except (_Refused, DobotError) as error:
             if isinstance(error, DobotError):
                 self._lost(error)
-            response.success, response.message = False, 'stop failed: %s' % error
+            response.success, response.message = False, '%s failed: %s' % (doing, error)
         return response
 
     def destroy_node(self) -> None:
