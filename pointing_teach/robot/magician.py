@@ -231,14 +231,6 @@ class Magician:
         self.client.request('ClearAllAlarmsState')
         return active
 
-    def effector_on(self) -> bool:
-        """Whether the suction cup sucks (or the gripper is closed)."""
-        if self.tool == 'gripper':
-            enabled, on = self.client.request('GetEndEffectorGripper')
-        else:
-            enabled, on = self.client.request('GetEndEffectorSuctionCup')
-        return bool(enabled and on)
-
     # -- motion ----------------------------------------------------------------------------
 
     def check_move(self, pose: Sequence[float], mode: str = 'jump',
@@ -268,10 +260,6 @@ class Magician:
     def set_effector(self, on: bool) -> None:
         """Switch the suction cup (or close the gripper) on or off, through the queue, and wait."""
         self._run([self._effector_step(on)], self._generation)
-
-    def wait(self, milliseconds: int) -> None:
-        """Queue a pause of the arm and wait for it."""
-        self._run([self._wait_step(milliseconds)], self._generation)
 
     def pick_and_place(self, target: Sequence[float], pick_z: float, drop: Sequence[float],
                        ready: Optional[Sequence[float]] = None, r: float = 0.0,
