@@ -1,0 +1,147 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Inference API for the ROS nodes: teach an object from a pointing image, find it in others.
+
+Images are (H, W, 3) uint8 RGB of any size >= the 42 px receptive field (a 640x480 camera frame
+is fine); pixels use the continuous convention of :mod:`pointing_teach.vision.scenes`, at which
+(x, y) = (col + 0.5, row + 0.5) is the centre of a pixel. Maps (``attention``, ``modulation``,
+``objectness``, ``response``) are at feature resolution (h, w) = (feature_size(H),
+feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see :meth:`cell_centres`.
+
+Objects must appear at the training scale (``PointingModel.scene.object_size_px``).
+A :class:`PointingModel` holds no mutable state: concurrent ``teach``/``find`` calls from
+several threads are safe.
+"""
+
+from dataclasses import dataclass
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+import torch
+
+from pointing_teach.vision.beams import circular_mean_deg
+from pointing_teach.vision.data import to_tensor
+from pointing_teach.vision.model import CELL_OFFSET, ModelConfig, RECEPTIVE_FIELD, STRIDE
+from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.weights_io import load_weights, scene_from_dict
+
+CONFIDENCE_RADIUS_CELLS = 1.5
+
+
+@dataclass(frozen=True)
+class TeachResult:
+    """What :meth:`PointingModel.teach` saw; maps are (h, w) float32 at feature resolution.
+
+    ``confidence`` is the share of the attention x_o* within 1.5 cells (6 px) of ``pixel``.
+    """
+
+    pixel: Tuple[float, float]
+    confidence: float
+    feature: np.ndarray  # (D,) float32: the object's feature f
+    hand_pixel: Tuple[float, float]
+    hand_angle_deg: float
+    attention: np.ndarray  # x_o*
+    modulation: np.ndarray  # x_m
+    objectness: np.ndarray  # x_o
+
+
+@dataclass(frozen=True)
+class FindResult:
+    """What :meth:`PointingModel.find` saw; ``response`` (h, w) is f applied as a 1x1 filter.
+
+    ``confidence`` is the calibrated presence score in [0, 1]; ``found`` is
+    ``confidence >= threshold`` of the weights file.
+    """
+
+    pixel: Tuple[float, float]
+    confidence: float
+    found: bool
+    response: np.ndarray
+
+
+def check_image(image_rgb: np.ndarray) -> None:
+    """Raise ValueError unless the image is (H, W, 3) uint8 with H, W >= the receptive field."""
+    if not isinstance(image_rgb, np.ndarray) or image_rgb.dtype != np.uint8 or \
+            image_rgb.ndim != 3 or image_rgb.shape[2] != 3:
+        raise ValueError('expected an (H, W, 3) uint8 RGB image, got %s %s' % (
+            getattr(image_rgb, 'dtype', type(image_rgb)), getattr(image_rgb, 'shape', '')))
+    if min(image_rgb.shape[:2]) < RECEPTIVE_FIELD:
+        raise ValueError('image %dx%d is smaller than the %d px receptive field'
+                         % (image_rgb.shape[1], image_rgb.shape[0], RECEPTIVE_FIELD))
+
+
+class PointingModel:
+    """The shipped (or any saved) pointing model; see the module docstring."""
+
+    def __init__(self, net: torch.nn.Module, info: Dict[str, object]) -> None:
+        """Wrap a loaded network and its weights-file info (use :meth:`load`)."""
+        if net.config.head != 'pointing':
+            raise ValueError('a %r baseline cannot teach or find objects' % net.config.head)
+        self.net = net
+        self.config: ModelConfig = net.config
+        self.scene: SceneConfig = scene_from_dict(info['scene'])
+        self.threshold = float(info['threshold'])
+        self.metrics = info.get('metrics', {})
+        self.weights_sha256 = str(info['sha256'])
+        self.feature_dim = int(net.feature_dim)
+        self.input_scale = {'native_size': self.scene.image_size,
+                            'object_size_px': self.scene.object_size_px,
+                            'hand_size_px': self.scene.hand_size_px}
+
+    @classmethod
+    def load(cls, path: Optional[str] = None,
+             expected: Optional[ModelConfig] = None) -> 'PointingModel':
+        """Load ``path`` (None = the shipped weights); see :func:`weights_io.load_weights`."""
+        return cls(*load_weights(path, expected))
+
+    @staticmethod
+    def cell_centres(h: int, w: int) -> Tuple[np.ndarray, np.ndarray]:
+        """Return (xs (w,), ys (h,)): the pixel centres of the feature-map columns and rows."""
+        return (np.arange(w) * STRIDE + CELL_OFFSET, np.arange(h) * STRIDE + CELL_OFFSET)
+
+    def teach(self, image_rgb: np.ndarray) -> TeachResult:
+        """Find the object the hand points at; return its location and feature."""
+        check_image(image_rgb)
+        with torch.inference_mode():
+            out = self.net.teach(to_tensor([image_rgb]))
+        attention = out['attention'][0].numpy()
+        pixel = out['target_xy'][0].numpy()
+        xs, ys = self.cell_centres(*attention.shape)
+        near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
+            CONFIDENCE_RADIUS_CELLS * STRIDE
+        hand = out['hand_xy'][0].numpy()
+        return TeachResult(
+            pixel=(float(pixel[0]), float(pixel[1])),
+            confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
+            feature=out['feature'][0].numpy().astype(np.float32),
+            hand_pixel=(float(hand[0]), float(hand[1])),
+            hand_angle_deg=circular_mean_deg(out['p_o'][0].numpy()),
+            attention=attention, modulation=out['x_m'][0].numpy(),
+            objectness=out['x_o'][0].numpy())
+
+    def find(self, image_rgb: np.ndarray, feature: np.ndarray) -> FindResult:
+        """Locate the object of ``feature`` (D,) in ``image_rgb``; say whether it is there."""
+        check_image(image_rgb)
+        feature = np.asarray(feature, dtype=np.float32)
+        if feature.shape != (self.feature_dim,):
+            raise ValueError('expected a feature of shape (%d,), got %s'
+                             % (self.feature_dim, feature.shape))
+        with torch.inference_mode():
+            out = self.net.find(to_tensor([image_rgb]), torch.from_numpy(feature)[None])
+        pixel = out['target_xy'][0].numpy()
+        confidence = float(out['presence'][0])
+        return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,
+                          found=confidence >= self.threshold,
+                          response=out['response'][0].numpy())

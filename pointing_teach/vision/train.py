@@ -1,0 +1,323 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``train`` executable: train the localizer and the Siamese finder jointly, from scratch.
+
+One step draws ``batch_size`` fresh scene pairs (sample index = step * batch_size + i, so a
+resumed run sees exactly the data an uninterrupted one would), and minimises
+
+    MSE(p, target) + MSE(p_hat, target_hat) [present pairs] + w * BCE(presence, present)
+
+with coordinates in units of the image side. Only target locations supervise: no hand labels.
+Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
+the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
+``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Optional, TextIO, Tuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from pointing_teach.vision.assets import AssetError
+from pointing_teach.vision.data import (Batch, collate, font_generator, is_present,
+                                        VALIDATION_SEED)
+from pointing_teach.vision.figures import plot_curves
+from pointing_teach.vision.metrics import hits
+from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
+from pointing_teach.vision.weights_io import save_weights, SHIPPED
+
+# Shipped recipe (docs/vision.md explains each choice).
+SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
+BASELINES = {
+    'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
+    'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
+    'siamese_without_modulation': dataclasses.replace(SHIPPED_MODEL, modulation=False),
+}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
+
+    steps: int = 4000
+    batch_size: int = 16
+    lr: float = 1e-3
+    final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
+    warmup_steps: int = 200
+    weight_decay: float = 1e-8
+    clip_grad_norm: float = 1.0  # guards Adam's moments against rare spikes
+    absent_every: int = 4  # every 4th search scene lacks the target (presence training)
+    presence_weight: float = 0.05
+    seed: int = 1
+    checkpoint_every: int = 250
+    log_every: int = 50
+    threads: int = 2
+    # Curriculum over the exemplar's distractors: (before step, (min, max)) phases, then the
+    # scene's own range. Alone with the hand, the target teaches x_o objectness quickly;
+    # only then does the beam have peaks to choose between.
+    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((1000, (0, 0)), (2000, (1, 1)))
+
+
+def phase_generators(generator: SceneGenerator,
+                     config: TrainConfig) -> List[Tuple[int, SceneGenerator]]:
+    """Return [(before step, generator)] for the curriculum, ending with ``generator`` itself."""
+    phases = [(end, SceneGenerator(generator.objects, generator.hands, dataclasses.replace(
+        generator.config, distractors=distractors))) for end, distractors in config.curriculum]
+    return phases + [(config.steps + 1, generator)]
+
+
+def learning_rate(config: TrainConfig, step: int) -> float:
+    """Return the lr of ``step``: linear warm-up, then cosine decay."""
+    if step < config.warmup_steps:
+        return config.lr * (step + 1) / config.warmup_steps
+    progress = (step - config.warmup_steps) / max(1, config.steps - config.warmup_steps)
+    low = config.final_lr_fraction
+    return config.lr * (low + (1 - low) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
+
+
+def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig) -> Dict[str, object]:
+    """Return the loss terms and predictions of one batch (any head)."""
+    side = float(batch.exemplar.shape[-1])
+    taught = model.teach(batch.exemplar)
+    out = {'teach_xy': taught['target_xy'],
+           'loss': F.mse_loss(taught['target_xy'] / side, batch.target_xy / side)}
+    if 'feature' in taught:
+        found = model.find(batch.search, taught['feature'])
+        present = batch.present
+        if present.any():
+            out['loss'] = out['loss'] + F.mse_loss(found['target_xy'][present] / side,
+                                                   batch.search_xy[present] / side)
+        out['loss'] = out['loss'] + config.presence_weight * F.binary_cross_entropy(
+            found['presence'].clamp(1e-6, 1 - 1e-6), present.float())
+        out['find_xy'] = found['target_xy']
+        out['presence'] = found['presence']
+    return out
+
+
+class Progress:
+    """A one-line progress bar (loss, running accuracies, ETA); plain lines when not a TTY."""
+
+    def __init__(self, total: int, stream: Optional[TextIO], every: int) -> None:
+        """Report to ``stream`` (None = silent) every ``every`` steps when it is not a TTY."""
+        self.total, self.stream, self.every = total, stream, every
+        self.tty = bool(stream is not None and stream.isatty())
+        self.start = time.monotonic()
+        self.first_step: Optional[int] = None
+
+    def update(self, step: int, values: Dict[str, float]) -> None:
+        """Show the state after ``step`` (0-based)."""
+        if self.stream is None:
+            return
+        if self.first_step is None:
+            self.first_step = step
+        done = step + 1 - self.first_step
+        rate = done / max(time.monotonic() - self.start, 1e-9)
+        eta = (self.total - step - 1) / max(rate, 1e-9)
+        text = 'step %d/%d %s %.2f it/s ETA %d:%02d' % (
+            step + 1, self.total, ' '.join('%s %.4g' % kv for kv in values.items()), rate,
+            eta // 60, eta % 60)
+        if self.tty:
+            self.stream.write('\r' + text + ' ' * 4)
+        elif (step + 1) % self.every == 0 or step + 1 == self.total:
+            self.stream.write(text + '\n')
+        self.stream.flush()
+
+
+def window_means(window: List[Dict[str, float]]) -> Dict[str, float]:
+    """Average a list of per-step records key by key."""
+    return {k: float(np.mean([r[k] for r in window if k in r])) for k in window[-1]}
+
+
+def train(model_config: ModelConfig, train_config: TrainConfig, generator: SceneGenerator,
+          out_dir: Optional[str] = None, resume: bool = False,
+          stream: Optional[TextIO] = None) -> Dict[str, object]:
+    """Train a model from scratch (or resume it); return {'model', 'history', 'wall_s'}.
+
+    With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt``.
+    """
+    torch.set_num_threads(train_config.threads)
+    torch.manual_seed(train_config.seed)
+    model = build_model(model_config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr,
+                                 weight_decay=train_config.weight_decay)
+    start, history, wall = 0, [], 0.0
+    checkpoint = os.path.join(out_dir, 'checkpoint.pt') if out_dir else None
+    if resume and checkpoint and os.path.isfile(checkpoint):
+        state = torch.load(checkpoint, map_location='cpu', weights_only=True)
+        if state['model_config'] != model_config.to_dict():
+            raise ValueError('checkpoint %s was made with another model config' % checkpoint)
+        model.load_state_dict(state['model'])
+        optimizer.load_state_dict(state['optimizer'])
+        start, history, wall = state['step'], state['history'], state['wall_s']
+    progress = Progress(train_config.steps, stream, train_config.log_every)
+    phases = phase_generators(generator, train_config)
+    window: List[Dict[str, float]] = []
+    began = time.monotonic() - wall
+    model.train()
+    for step in range(start, train_config.steps):
+        for group in optimizer.param_groups:
+            group['lr'] = learning_rate(train_config, step)
+        first = step * train_config.batch_size
+        source = next(g for end, g in phases if step < end)
+        batch = collate([source.pair(train_config.seed, i,
+                                     is_present(i, train_config.absent_every))
+                         for i in range(first, first + train_config.batch_size)])
+        out = step_losses(model, batch, train_config)
+        optimizer.zero_grad(set_to_none=True)
+        out['loss'].backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
+        optimizer.step()
+        window.append(step_record(out, batch))
+        window = window[-train_config.log_every:]
+        progress.update(step, window_means(window))
+        if (step + 1) % train_config.log_every == 0 or step + 1 == train_config.steps:
+            history.append(dict(window_means(window), step=step + 1,
+                                lr=learning_rate(train_config, step),
+                                wall_s=time.monotonic() - began))
+        if checkpoint and ((step + 1) % train_config.checkpoint_every == 0
+                           or step + 1 == train_config.steps):
+            torch.save({'model_config': model_config.to_dict(), 'model': model.state_dict(),
+                        'optimizer': optimizer.state_dict(), 'step': step + 1,
+                        'history': history, 'wall_s': time.monotonic() - began}, checkpoint)
+    if stream is not None and progress.tty:
+        stream.write('\n')
+    model.eval()
+    return {'model': model, 'history': history, 'wall_s': time.monotonic() - began}
+
+
+def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
+    """Return the loss and the batch accuracies of one step (in %)."""
+    record = {'loss': float(out['loss'].detach()),
+              'teach_acc': 100.0 * hits(out['teach_xy'].detach().numpy(),
+                                        batch.target_box).mean()}
+    if 'find_xy' in out:
+        present = batch.present.numpy()
+        found = hits(out['find_xy'].detach().numpy()[present], batch.search_box[present])
+        record['find_acc'] = 100.0 * found.mean() if len(found) else 0.0
+        record['presence_acc'] = 100.0 * float(
+            ((out['presence'].detach() >= 0.5) == batch.present).float().mean())
+    return record
+
+
+def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int, samples: int,
+                    present: bool, batch_size: int = 50) -> np.ndarray:
+    """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
+    scores = []
+    with torch.inference_mode():
+        for first in range(0, samples, batch_size):
+            batch = collate([generator.pair(seed, i, present)
+                             for i in range(first, min(first + batch_size, samples))])
+            feature = model.teach(batch.exemplar)['feature']
+            scores.append(model.find(batch.search, feature)['presence'].numpy())
+    return np.concatenate(scores)
+
+
+def calibrate_threshold(present: np.ndarray, absent: np.ndarray) -> float:
+    """Return the threshold that maximises the worse of present and absent accuracy."""
+    candidates = np.unique(np.concatenate([present, absent]))
+    best, best_score = 0.5, -1.0
+    for low, high in zip(candidates[:-1], candidates[1:]):
+        threshold = (low + high) / 2
+        score = min((present >= threshold).mean(), (absent < threshold).mean())
+        if score > best_score:
+            best, best_score = float(threshold), score
+    return best
+
+
+def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
+    defaults = TrainConfig()
+    parser.add_argument('--out', default='runs/train', help='run folder (default %(default)s)')
+    parser.add_argument('--steps', type=int, default=defaults.steps)
+    parser.add_argument('--batch-size', type=int, default=defaults.batch_size)
+    parser.add_argument('--lr', type=float, default=defaults.lr)
+    parser.add_argument('--seed', type=int, default=defaults.seed)
+    parser.add_argument('--threads', type=int, default=defaults.threads)
+    parser.add_argument('--width', type=float, default=SHIPPED_MODEL.width)
+    parser.add_argument('--beam-outside', type=float, default=SHIPPED_MODEL.beam_outside)
+    parser.add_argument('--resume', action='store_true', help='continue from --out/checkpoint.pt')
+    parser.add_argument('--ship', action='store_true',
+                        help='also write the weights to the package (%s)' % SHIPPED)
+    parser.add_argument('--baselines', action='store_true',
+                        help='train the FC, Conv and no-modulation baselines into --out/<name>')
+    return parser.parse_args(argv)
+
+
+def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
+           scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool) -> None:
+    """Calibrate the presence threshold, then write weights, metrics and curves."""
+    model = result['model']
+    threshold = 0.5
+    metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
+               'final': result['history'][-1] if result['history'] else {}}
+    if model_config.head == 'pointing':
+        # Calibrated on training objects and hands: the test split stays unseen.
+        threshold = calibrate_threshold(
+            presence_scores(model, generator, VALIDATION_SEED, 400, True),
+            presence_scores(model, generator, VALIDATION_SEED, 400, False))
+        metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
+            VALIDATION_SEED)
+    targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
+    for path in targets:
+        save_weights(path, model, scene, threshold, metrics)
+    with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
+        json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
+    plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run ``train``; errors are one line on stderr and exit status 1."""
+    args = parse_args(argv)
+    if min(args.steps, args.batch_size, args.threads) < 1 or args.width <= 0 or args.lr <= 0:
+        sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
+                         'must be positive\n')
+        return 1
+    scene = SceneConfig()
+    train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                               seed=args.seed, threads=args.threads)
+    model_config = dataclasses.replace(SHIPPED_MODEL, width=args.width,
+                                       beam_outside=args.beam_outside)
+    runs = BASELINES.items() if args.baselines else [('', model_config)]
+    try:
+        generator = font_generator('train', scene)
+        for name, config in runs:
+            out_dir = os.path.join(args.out, name)
+            os.makedirs(out_dir, exist_ok=True)
+            sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
+            result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
+            finish(result, config, train_config, scene, generator, out_dir,
+                   args.ship and not args.baselines)
+    except (AssetError, ValueError, OSError) as error:
+        sys.stderr.write('train: error: %s\n' % error)
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write('\ntrain: interrupted; --resume continues from the last checkpoint\n')
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,139 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""A short training run on an easy configuration, the inference API and the command lines."""
+
+import threading
+
+import numpy as np
+import pytest
+import torch
+
+from pointing_teach.vision import evaluate, train as train_cli
+from pointing_teach.vision.assets import HandSprite, Sprite
+from pointing_teach.vision.data import collate
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.metrics import hits, iou_at
+from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
+from pointing_teach.vision.train import calibrate_threshold, train, TrainConfig
+from pointing_teach.vision.weights_io import save_weights
+
+EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
+                         hand_distance_px=(16, 30), distractors=(0, 0),
+                         search_distractors=(0, 0))
+TINY = ModelConfig(width=0.0625, min_channels=4, logit_gain=4.0)
+
+
+def easy_generator() -> SceneGenerator:
+    """Return a generator of bright discs among no distractors, with a dark bar-shaped hand."""
+    rng = np.random.default_rng(1)
+    objects = []
+    for index in range(6):
+        rgba = np.zeros((24, 24, 4), np.uint8)
+        yy, xx = np.mgrid[0:24, 0:24]
+        disc = (yy - 11.5) ** 2 + (xx - 11.5) ** 2 < 144
+        rgba[disc] = tuple(rng.integers(150, 256, 3)) + (255,)
+        objects.append(Sprite('disc %d' % index, rgba))
+    hand = np.zeros((10, 30, 4), np.uint8)
+    hand[:, :, 3] = 255
+    return SceneGenerator(objects, [HandSprite('bar', hand, 0.0)], EASY_SCENE)
+
+
+def test_iou_of_same_size_boxes() -> None:
+    box = (10.0, 10.0, 40.0, 40.0)
+    assert iou_at((25.0, 25.0), box) == pytest.approx(1.0)
+    assert iou_at((35.0, 25.0), box) == pytest.approx(20 / 40)  # shifted by a third: 0.5
+    assert iou_at((90.0, 25.0), box) == 0.0
+    assert hits(np.array([[25.0, 25.0], [36.0, 25.0]]), np.array([box, box])).tolist() == [
+        True, False]
+
+
+def test_short_training_beats_chance_by_a_wide_margin() -> None:
+    generator = easy_generator()
+    config = TrainConfig(steps=150, batch_size=16, lr=3e-3, warmup_steps=10, absent_every=0,
+                         log_every=50, curriculum=())
+    model = train(TINY, config, generator)['model']
+    batch = collate([generator.pair(12345, i) for i in range(200)])
+    with torch.inference_mode():
+        predicted = model.teach(batch.exemplar)['target_xy'].numpy()
+    accuracy = hits(predicted, batch.target_box).mean()
+    centre = np.tile([[47.0, 47.0]], (200, 1))  # the best constant guess
+    chance = hits(centre, batch.target_box).mean()
+    assert accuracy > chance + 0.4, (accuracy, chance)
+
+
+def test_threshold_calibration_separates_the_scores() -> None:
+    threshold = calibrate_threshold(np.array([0.8, 0.9, 0.7]), np.array([0.1, 0.3, 0.2]))
+    assert 0.3 < threshold < 0.7
+
+
+@pytest.fixture
+def tiny_weights(tmp_path) -> str:
+    """Write randomly initialised tiny weights and return their path."""
+    path = str(tmp_path / 'tiny.pt')
+    torch.manual_seed(0)
+    save_weights(path, build_model(TINY).eval(), SceneConfig(), 0.5, {})
+    return path
+
+
+def test_inference_api_on_camera_frames(tiny_weights) -> None:
+    model = PointingModel.load(tiny_weights)
+    assert len(model.weights_sha256) == 64 and model.feature_dim == 64
+    frame = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    taught = model.teach(frame)
+    assert taught.feature.shape == (64,) and taught.feature.dtype == np.float32
+    assert taught.attention.shape == taught.modulation.shape == taught.objectness.shape == (
+        110, 150)
+    assert 0.0 <= taught.confidence <= 1.0
+    assert 0 <= taught.pixel[0] <= 640 and 0 <= taught.pixel[1] <= 480
+    assert -180.0 <= taught.hand_angle_deg <= 180.0
+    found = model.find(frame[:301, :203], taught.feature)
+    assert found.response.shape == (65, 41)
+    assert found.found == (found.confidence >= 0.5)
+    with pytest.raises(ValueError, match='feature of shape'):
+        model.find(frame, taught.feature[:10])
+    with pytest.raises(ValueError, match='uint8'):
+        model.teach(frame.astype(np.float32))
+    with pytest.raises(ValueError, match='receptive field'):
+        model.teach(frame[:30])
+
+
+def test_concurrent_calls_give_the_same_answers(tiny_weights) -> None:
+    model = PointingModel.load(tiny_weights)
+    frames = [np.random.default_rng(i).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+              for i in range(4)]
+    expected = [model.teach(f).pixel for f in frames]
+    results = {}
+
+    def work(index: int) -> None:
+        for _ in range(5):
+            results.setdefault(index, set()).add(model.teach(frames[index]).pixel)
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert [results[i] for i in range(4)] == [{p} for p in expected]
+
+
+def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
+    assert evaluate.main(['--weights', str(tmp_path / 'missing.pt')]) == 1
+    error = capsys.readouterr().err
+    assert error.startswith('evaluate: error:') and error.count('\n') == 1
+    assert evaluate.main(['--weights', str(tmp_path / 'missing.pt'), '--objects', 'x']) == 1
+    capsys.readouterr()
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--width', '0']) == 1
+    assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
+                                       '--width and --lr must be positive\n')
