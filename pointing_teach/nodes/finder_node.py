@@ -1,0 +1,101 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``finder`` node: ``find_object`` localizes a taught object in the latest image."""
+
+from typing import List, Optional
+
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from std_srvs.srv import Trigger
+
+from pointing_teach.library import LibraryError, TaughtObject
+from pointing_teach.nodes.latest_image import NoImage, StampedImage
+from pointing_teach.nodes.model_node import ModelNode
+from pointing_teach.nodes.runtime import run_node
+from pointing_teach.overlays import draw_find_overlay
+
+
+class FinderNode(ModelNode):
+    """Serve ``find_object``; with ``track`` on, find the object in every new frame."""
+
+    def __init__(self, model=None, **kwargs) -> None:
+        super().__init__('finder', model=model, **kwargs)
+        self.declare_parameter('object', '', ParameterDescriptor(
+            description='Id of the object to find (empty = the most recently taught one)'))
+        self.declare_parameter('confidence_threshold', float(self.model.threshold),
+                               ParameterDescriptor(
+            description='Below this confidence the object counts as not in the image '
+                        '(default: the threshold shipped with the weights)',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)]))
+        self.declare_parameter('track', False, ParameterDescriptor(
+            description='Find the object in every new frame and publish object_pixel'))
+        self._pixel = self.create_publisher(PointStamped, 'object_pixel', 10)
+        self._overlay = self.create_overlay_publisher('finder/attention')
+        self.create_service(Trigger, 'find_object', self._find_service,
+                            callback_group=self.inference_group)
+        self._tracked_frame = None
+        self.create_timer(1.0 / 30.0, self._track, callback_group=self.inference_group)
+
+    def _target(self) -> TaughtObject:
+        object_id = str(self.get_parameter('object').value).strip()
+        if object_id:
+            return self.library.load(object_id, self.model.weights_sha256)
+        return self.library.load_most_recent(self.model.weights_sha256)
+
+    def _find(self, target: TaughtObject, image: StampedImage):
+        result = self.model.find(image.rgb, target.feature)
+        threshold = float(self.get_parameter('confidence_threshold').value)
+        found = result.confidence >= threshold
+        if found:
+            self._pixel.publish(self.pixel_message(image.header, result.pixel))
+        self.publish_overlay(self._overlay, draw_find_overlay(image.rgb, result, found),
+                             image.header)
+        return result, found, threshold
+
+    def _find_service(self, request: Trigger.Request,
+                      response: Trigger.Response) -> Trigger.Response:
+        try:
+            target = self._target()
+            image = self.latest.get(self.max_image_age_s)
+        except (LibraryError, ValueError, NoImage) as error:
+            response.success, response.message = False, str(error)
+            return response
+        result, found, threshold = self._find(target, image)
+        response.success = found
+        if found:
+            response.message = '%s: found at pixel (%.1f, %.1f), confidence %.2f' % (
+                target.id, result.pixel[0], result.pixel[1], result.confidence)
+        else:
+            response.message = ('%s: not in the latest image (confidence %.2f is below the '
+                                'threshold %.2f)' % (target.id, result.confidence, threshold))
+        self.get_logger().info(response.message)
+        return response
+
+    def _track(self) -> None:
+        if not self.get_parameter('track').value:
+            return
+        arrived = self.latest.received_at
+        if arrived is None or arrived == self._tracked_frame:
+            return
+        self._tracked_frame = arrived
+        try:
+            self._find(self._target(), self.latest.get(self.max_image_age_s))
+        except (LibraryError, ValueError, NoImage) as error:
+            self.get_logger().warning('tracking paused: %s' % error, throttle_duration_sec=5.0)
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the finder node."""
+    return run_node(FinderNode, args)

@@ -1,0 +1,83 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What the localizer and the finder share: the model, the library, the latest image."""
+
+from geometry_msgs.msg import PointStamped
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header
+
+from pointing_teach.library import default_library_dir, ObjectLibrary
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.latest_image import LatestImage
+from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.weights_io import WeightsError
+
+
+class ModelNode(Node):
+    """A node that runs the shipped model on the latest image in its own callback group.
+
+    Inference runs in ``inference_group``, images arrive in the default group: on a
+    multithreaded executor frames keep flowing while the model works.
+    """
+
+    def __init__(self, name: str, model=None, **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        fixed = {'read_only': True}
+        self.declare_parameter('weights', '', ParameterDescriptor(
+            description='Model weights file (empty = the weights shipped with the package)',
+            **fixed))
+        self.declare_parameter('library_dir', '', ParameterDescriptor(
+            description='Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
+                        'ROS_HOME defaulting to ~/.ros)', **fixed))
+        self.declare_parameter('max_image_age_s', 2.0, ParameterDescriptor(
+            description='A latest image older than this (seconds since it arrived) is refused'))
+        self.model = model if model is not None else self._load_model()
+        library_dir = str(self.get_parameter('library_dir').value) or default_library_dir()
+        self.library = ObjectLibrary(library_dir)
+        self.inference_group = MutuallyExclusiveCallbackGroup()
+        self.latest = LatestImage(self)
+
+    def _load_model(self):
+
+        path = str(self.get_parameter('weights').value) or None
+        try:
+            return PointingModel.load(path)
+        except WeightsError as error:
+            raise StartupError(str(error)) from None
+
+    @property
+    def max_image_age_s(self) -> float:
+        """The current ``max_image_age_s`` parameter."""
+        return float(self.get_parameter('max_image_age_s').value)
+
+    def publish_overlay(self, publisher, rgb: np.ndarray, header: Header) -> None:
+        """Publish an RGB overlay with the header of the image it was drawn from."""
+        publisher.publish(array_to_image(rgb, 'rgb8', header))
+
+    def create_overlay_publisher(self, topic: str):
+        """Create a publisher of overlay images (reliable, depth 1: for viewers)."""
+        return self.create_publisher(Image, topic, 1)
+
+    @staticmethod
+    def pixel_message(header: Header, pixel) -> PointStamped:
+        """Return a PointStamped of pixel (x, y) with ``header``."""
+        msg = PointStamped(header=header)
+        msg.point.x, msg.point.y = float(pixel[0]), float(pixel[1])
+        return msg
