@@ -49,9 +49,9 @@ def map_to_image(values: np.ndarray, image_shape: Tuple[int, ...]) -> np.ndarray
 
 
 def _heat(image: np.ndarray, weights: np.ndarray, strength: float = 0.65) -> np.ndarray:
-    """Blend a colour map of ``weights`` (peak-normalised) over ``image``."""
-    peak = float(weights.max())
-    level = weights / peak if peak > 0 else weights
+    """Blend a colour map of ``weights`` (scaled to its own range) over ``image``."""
+    low, high = float(weights.min()), float(weights.max())
+    level = (weights - low) / (high - low) if high > low else np.zeros_like(weights)
     colours = cv2.applyColorMap((level * 255).astype(np.uint8), cv2.COLORMAP_JET)[..., ::-1]
     alpha = (strength * level)[..., None]
     return (image * (1 - alpha) + colours * alpha).astype(np.uint8)

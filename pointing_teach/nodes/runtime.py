@@ -15,7 +15,7 @@
 """What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
 
 import os
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -33,21 +33,30 @@ def default_to_localhost() -> None:
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
-    """Initialise rclpy, spin the node built by ``make_node`` until shutdown, clean up.
+    """Run the one node built by ``make_node``; see :func:`run_nodes`."""
+    return run_nodes(lambda: [make_node()], args)
 
-    The executor is multithreaded so that a node's slow callbacks (inference, arm motion) in
-    their own callback groups never stall its subscriptions or its stop service.
 
-    Errors raised while building the node (a port or a source that cannot be opened, bad
+def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]] = None,
+              threads: int = 4) -> int:
+    """Initialise rclpy, spin the nodes built by ``make_nodes`` until shutdown, clean up.
+
+    The executor is multithreaded so that slow callbacks (inference, arm motion) in their own
+    callback groups never stall subscriptions or a stop service. It gets at least ``threads``
+    threads, not one per core: on a 2-core machine a pick and an inference would otherwise hold
+    every thread.
+
+    Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
     """
     default_to_localhost()
     rclpy.init(args=args)
-    node = None
+    nodes: List[Node] = []
     try:
-        node = make_node()
-        executor = MultiThreadedExecutor()
-        executor.add_node(node)
+        nodes = list(make_nodes())
+        executor = MultiThreadedExecutor(num_threads=max(threads, os.cpu_count() or 1))
+        for node in nodes:
+            executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -55,7 +64,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) ->
         print('error: %s' % error, flush=True)
         return 1
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

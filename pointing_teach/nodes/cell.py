@@ -1,0 +1,102 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``cell`` executable: every node of the graph in one process, on one executor.
+
+By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
+Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
+node and the ``dobot`` node talk to the real devices, configured as usual with
+``--ros-args --params-file`` (see config/cell_hardware.yaml). Each node keeps its own name, so
+``ros2 param set /finder object cup`` works as with separate processes.
+
+The simulated cell keeps its calibration and objects apart from a real cell's, under
+``$ROS_HOME/pointing_teach/sim``, so a simulation run never overwrites a real calibration.
+"""
+
+import argparse
+import sys
+from typing import List, Optional
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+from pointing_teach.library import ros_home
+from pointing_teach.nodes.calibration_node import CalibrationNode
+from pointing_teach.nodes.camera_node import CameraNode
+from pointing_teach.nodes.dobot_node import DobotNode
+from pointing_teach.nodes.finder_node import FinderNode
+from pointing_teach.nodes.localizer_node import LocalizerNode
+from pointing_teach.nodes.runtime import run_nodes, StartupError
+from pointing_teach.nodes.sim_cell_node import SimCellNode
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.weights_io import WeightsError
+
+
+def sim_state_overrides(directory: Optional[str] = None) -> dict:
+    """Return per-node parameter overrides that keep a simulated cell's files in ``directory``."""
+    base = directory or str(ros_home() / 'pointing_teach' / 'sim')
+    library = Parameter('library_dir', value=base + '/objects')
+    return {'localizer': [library], 'finder': [library],
+            'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
+
+
+def build_cell(hardware: bool = False, model: Optional[PointingModel] = None,
+               overrides: Optional[dict] = None, **node_kwargs) -> List[Node]:
+    """Create the nodes of the cell; on a failure, destroy those already made and re-raise.
+
+    ``model`` is shared by the localizer and the finder (loaded once; it is thread-safe).
+    ``overrides`` maps node names to extra ``Parameter`` lists; ``node_kwargs`` (a ``context``)
+    go to every node.
+    """
+    overrides = dict(overrides if overrides is not None else
+                     {} if hardware else sim_state_overrides())
+    nodes: List[Node] = []
+
+    def add(factory, name: str, extra=(), **kwargs) -> Node:
+        node = factory(parameter_overrides=list(overrides.get(name, [])) + list(extra),
+                       **kwargs, **node_kwargs)
+        nodes.append(node)
+        return node
+
+    try:
+        if model is None:
+            try:
+                model = PointingModel.load()
+            except WeightsError as error:
+                raise StartupError(str(error)) from None
+        if hardware:
+            add(CameraNode, 'camera')
+            add(DobotNode, 'dobot')
+        else:
+            sim = add(SimCellNode, 'sim_cell')
+            add(DobotNode, 'dobot', [Parameter('port', value=sim.port)])
+        add(LocalizerNode, 'localizer', model=model)
+        add(FinderNode, 'finder', model=model)
+        add(CalibrationNode, 'calibration')
+    except BaseException:
+        for node in reversed(nodes):
+            node.destroy_node()
+        raise
+    return nodes
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the whole cell until Ctrl-C."""
+    args = sys.argv if args is None else args
+    parser = argparse.ArgumentParser(prog='cell', description=__doc__.splitlines()[0])
+    parser.add_argument('--hardware', action='store_true',
+                        help='use the camera and the Magician instead of the simulated cell')
+    options = parser.parse_args(remove_ros_args(args)[1:])
+    return run_nodes(lambda: build_cell(options.hardware), args, threads=8)

@@ -1,0 +1,332 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``demo`` executable: the simulated cell, scripted through the README flow, verified.
+
+It starts the cell in this process, calibrates once on the simulated chessboard, then runs
+rounds of: a hand points at an object, ``teach_object``, the table is shuffled, ``find_object``,
+``pick``; and checks in the simulated world that the object on the cup is the one taught. Every
+call goes over ROS services exactly as a user's would. It prints a row per round and a summary,
+saves the teach/find overlays of every round as PNGs, and exits non-zero unless every round
+picked the taught object.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import random
+import sys
+import threading
+import time
+from typing import Callable, Dict, List, Optional
+
+import cv2
+from geometry_msgs.msg import PointStamped
+import numpy as np
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from pointing_teach.nodes.cell import build_cell, sim_state_overrides
+from pointing_teach.nodes.image_codec import image_to_array
+from pointing_teach.nodes.runtime import default_to_localhost, StartupError
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.weights_io import WeightsError
+
+SERVICE_TIMEOUT_S = 120.0
+
+
+@dataclasses.dataclass
+class Round:
+    """What one round measured; errors against the simulated world's ground truth."""
+
+    index: int
+    target: str
+    taught: bool = False
+    found: bool = False
+    picked_right: bool = False
+    teach_pixel_error: float = math.nan
+    find_pixel_error: float = math.nan
+    position_error_mm: float = math.nan
+    picked: Optional[str] = None
+    teach_s: float = math.nan
+    find_s: float = math.nan
+    pick_s: float = math.nan
+    note: str = ''
+
+
+class Latest:
+    """The newest message of a topic, with a way to wait for the next one."""
+
+    def __init__(self, node, kind, topic: str):
+        self._condition = threading.Condition()
+        self.msg = None
+        self.count = 0
+        node.create_subscription(kind, topic, self._store, 10)
+
+    def _store(self, msg) -> None:
+        with self._condition:
+            self.msg, self.count = msg, self.count + 1
+            self._condition.notify_all()
+
+    def after(self, count: int, timeout: float):
+        """Return the first message after the ``count``-th one, or None after ``timeout`` s."""
+        with self._condition:
+            self._condition.wait_for(lambda: self.count > count, timeout)
+            return self.msg if self.count > count else None
+
+
+class Demo:
+    """The cell plus a client node driving it."""
+
+    def __init__(self, output: str, seed: int, time_scale: float,
+                 weights: Optional[str] = None):
+        self.output = output
+        overrides = sim_state_overrides(os.path.join(output, 'state'))
+        overrides['sim_cell'] = [
+            Parameter('seed', value=seed),
+            Parameter('emulator_time_scale', value=time_scale),
+            Parameter('emulator_link', value=os.path.join(output, 'state', 'sim_magician'))]
+        try:
+            model = PointingModel.load(weights) if weights else None
+        except WeightsError as error:
+            raise StartupError(str(error)) from None
+        self.nodes = build_cell(model=model, overrides=overrides)
+        self.sim, self.localizer, self.finder = self.nodes[0], self.nodes[2], self.nodes[3]
+        self.client = rclpy.create_node('demo')
+        self.executor = MultiThreadedExecutor(num_threads=8)
+        for node in self.nodes + [self.client]:
+            self.executor.add_node(node)
+        self.topics = {topic: Latest(self.client, kind, topic) for topic, kind in (
+            ('taught_object', PointStamped), ('object_pixel', PointStamped),
+            ('object_position', PointStamped), ('localizer/attention', Image),
+            ('finder/attention', Image))}
+        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner.start()
+
+    def close(self) -> None:
+        """Stop spinning and destroy every node (the emulator goes with sim_cell)."""
+        self.executor.shutdown()
+        for node in [self.client] + list(reversed(self.nodes)):
+            node.destroy_node()
+
+    def call(self, name: str, data: Optional[bool] = None):
+        """Call a Trigger (or, with ``data``, SetBool) service; return (response, seconds)."""
+        kind = Trigger if data is None else SetBool
+        client = self.client.create_client(kind, name)
+        try:
+            if not client.wait_for_service(timeout_sec=10.0):
+                raise RuntimeError('service %s is not available' % name)
+            request = kind.Request()
+            if data is not None:
+                request.data = data
+            start = time.perf_counter()
+            future = client.call_async(request)
+            done = threading.Event()
+            future.add_done_callback(lambda _: done.set())
+            if not done.wait(SERVICE_TIMEOUT_S):
+                raise RuntimeError('%s gave no answer within %.0f s' % (name, SERVICE_TIMEOUT_S))
+            return future.result(), time.perf_counter() - start
+        finally:
+            self.client.destroy_client(client)
+
+    def fresh_frame(self) -> None:
+        """Wait until both model nodes hold a frame rendered after this call."""
+        seen = [node.latest.received_at for node in (self.localizer, self.finder)]
+        start = self.sim.frames_published
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            if self.sim.frames_published >= start + 2 and all(
+                    node.latest.received_at != before
+                    for node, before in zip((self.localizer, self.finder), seen)):
+                return
+            time.sleep(0.01)
+        raise RuntimeError('the simulated camera stopped publishing')
+
+    def save_overlay(self, topic: str, count: int, name: str) -> None:
+        """Write the first overlay published on ``topic`` after ``count`` as a PNG."""
+        msg = self.topics[topic].after(count, 5.0)
+        if msg is not None:
+            cv2.imwrite(os.path.join(self.output, name),
+                        cv2.cvtColor(image_to_array(msg), cv2.COLOR_RGB2BGR))
+
+    def calibrate(self) -> str:
+        """Lay the board down, calibrate, take it away; return the calibration message."""
+        self.call('sim/show_board', True)
+        self.fresh_frame()
+        response, _ = self.call('calibrate')
+        self.call('sim/show_board', False)
+        if not response.success:
+            raise RuntimeError(response.message)
+        return response.message
+
+    def run_round(self, index: int) -> Round:
+        """Point, teach, shuffle, find, pick, verify."""
+        world = self.sim.world
+        if index > 1:
+            self.call('sim/shuffle')  # the person puts the last object back among new ones
+        response, _ = self.call('sim/point_at')
+        if not response.success:
+            return Round(index, '?', note=response.message)
+        result = Round(index, world.target)
+        self.fresh_frame()
+        counts = {topic: latest.count for topic, latest in self.topics.items()}
+        response, result.teach_s = self.call('teach_object')
+        result.taught = response.success
+        taught = self.topics['taught_object'].after(counts['taught_object'], 5.0)
+        if not result.taught or taught is None:
+            result.note = response.message
+            return result
+        result.teach_pixel_error = _distance((taught.point.x, taught.point.y),
+                                             world.true_pixel(result.target))
+        self.save_overlay('localizer/attention', counts['localizer/attention'],
+                          'round%02d_teach.png' % index)
+
+        self.call('sim/shuffle')
+        self.fresh_frame()
+        counts = {topic: latest.count for topic, latest in self.topics.items()}
+        response, result.find_s = self.call('find_object')
+        self.save_overlay('finder/attention', counts['finder/attention'],
+                          'round%02d_find.png' % index)
+        found = self.topics['object_pixel'].after(counts['object_pixel'], 5.0)
+        result.found = response.success and found is not None
+        if not result.found:
+            result.note = response.message
+            return result
+        result.find_pixel_error = _distance((found.point.x, found.point.y),
+                                            world.true_pixel(result.target))
+        if self.topics['object_position'].after(counts['object_position'], 5.0) is None:
+            result.note = 'no object_position: is the cell calibrated?'
+            return result
+
+        truth_xy = world.position_mm(result.target)
+        response, result.pick_s = self.call('pick')
+        grasp = world.last_grasp
+        if grasp is not None:
+            result.picked = grasp.attached
+            result.position_error_mm = _distance(grasp.tool_pose[:2], truth_xy)
+        result.picked_right = response.success and result.picked == result.target
+        if not result.picked_right:
+            result.note = response.message if not response.success else (
+                'picked %s instead' % (result.picked or 'nothing'))
+        return result
+
+
+def short_name(name: str) -> str:
+    """Return an emoji's name without its code points ('U+1F34E red apple' -> 'red apple')."""
+    return ' '.join(word for word in name.split() if not word.startswith('U+')) or name
+
+
+def _distance(a, b) -> float:
+    return float(math.hypot(a[0] - b[0], a[1] - b[1]))
+
+
+def _stats(values: List[float]) -> Dict[str, float]:
+    finite = [v for v in values if not math.isnan(v)]
+    if not finite:
+        return {'median': math.nan, 'p95': math.nan}
+    return {'median': float(np.median(finite)), 'p95': float(np.percentile(finite, 95))}
+
+
+ROW = '%5s  %-34s  %6s %6s %6s  %8s %8s %8s  %7s %7s %7s'
+
+
+def _print_row(r: Round) -> None:
+    def fmt(value: float, digits: int = 1) -> str:
+        return '-' if math.isnan(value) else '%.*f' % (digits, value)
+
+    print(ROW % (r.index, short_name(r.target)[:34], 'yes' if r.taught else 'no',
+                 'yes' if r.found else 'no', 'yes' if r.picked_right else 'NO',
+                 fmt(r.teach_pixel_error), fmt(r.find_pixel_error), fmt(r.position_error_mm),
+                 fmt(r.teach_s, 2), fmt(r.find_s, 2), fmt(r.pick_s, 1))
+          + ('  ' + r.note if r.note else ''), flush=True)
+
+
+def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
+    """Return the demo's summary figures."""
+    def column(name: str) -> List[float]:
+        return [getattr(r, name) for r in rounds]
+
+    return {
+        'rounds': len(rounds),
+        'picked_right': sum(r.picked_right for r in rounds),
+        'success_rate': sum(r.picked_right for r in rounds) / max(1, len(rounds)),
+        'calibration': calibration,
+        'teach_pixel_error': _stats(column('teach_pixel_error')),
+        'find_pixel_error': _stats(column('find_pixel_error')),
+        'position_error_mm': _stats(column('position_error_mm')),
+        'latency_s': {name: _stats(column(name + '_s')) for name in ('teach', 'find', 'pick')},
+    }
+
+
+def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Dict[str, object]:
+    """Run the demo; return the report (the rounds and the summary)."""
+    os.makedirs(args.output, exist_ok=True)
+    rclpy.init(args=[])
+    demo = None
+    try:
+        demo = Demo(args.output, args.seed, args.time_scale, args.weights)
+        calibration = demo.calibrate()
+        progress(calibration)
+        print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
+                     'pick mm', 'teach s', 'find s', 'pick s'))
+        rounds = []
+        for index in range(1, args.rounds + 1):
+            rounds.append(demo.run_round(index))
+            _print_row(rounds[-1])
+    finally:
+        if demo is not None:
+            demo.close()
+        rclpy.try_shutdown()
+    return {'summary': summarize(rounds, calibration),
+            'rounds': [dataclasses.asdict(r) for r in rounds]}
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Parse the options, run the demo, print the summary; 0 only if every round succeeded."""
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
+    parser.add_argument('--rounds', type=int, default=10, help='rounds to run (default 10)')
+    parser.add_argument('--json', help='write the rounds and the summary to this file')
+    parser.add_argument('--output', default='demo_output',
+                        help='folder for the overlays and the cell state (default demo_output)')
+    parser.add_argument('--weights', help='model weights file (default: the shipped weights)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the simulated world')
+    parser.add_argument('--time-scale', type=float, default=1.0,
+                        help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
+    args = parser.parse_args(argv)
+    if args.rounds < 1 or args.time_scale <= 0:
+        parser.error('--rounds must be >= 1 and --time-scale > 0')
+    default_to_localhost()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
+    print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
+        os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))
+    try:
+        report = run(args)
+    except (StartupError, RuntimeError) as error:
+        print('error: %s' % error, file=sys.stderr)
+        return 1
+    summary = report['summary']
+    print('picked the taught object in %d of %d rounds (%.0f%%); pick position error median '
+          '%.1f mm; teach %.2f s, find %.2f s median over ROS' % (
+              summary['picked_right'], summary['rounds'], 100 * summary['success_rate'],
+              summary['position_error_mm']['median'], summary['latency_s']['teach']['median'],
+              summary['latency_s']['find']['median']))
+    if args.json:
+        with open(args.json, 'w') as stream:
+            json.dump(report, stream, indent=1)
+    return 0 if summary['picked_right'] == summary['rounds'] else 1
