@@ -39,15 +39,17 @@ class CalibrationNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('calibration', **kwargs)
-        self.declare_parameter('board_inner_corners', [9, 6], ParameterDescriptor(
+        board, pose = BoardSpec(), BoardPose()
+        self.declare_parameter('board_inner_corners', [board.cols, board.rows],
+                               ParameterDescriptor(
             description='Inner corners of the chessboard along its X and Y sides; one count odd, '
                         'the other even (that tells the board orientation)'))
-        self.declare_parameter('square_mm', 20.0, ParameterDescriptor(
+        self.declare_parameter('square_mm', board.square_mm, ParameterDescriptor(
             description='Side of one chessboard square in mm'))
-        self.declare_parameter('board_origin_mm', [280.0, -80.0], ParameterDescriptor(
+        self.declare_parameter('board_origin_mm', list(pose.origin_mm), ParameterDescriptor(
             description='Robot-frame (x, y) mm of the board origin: the inner corner of a black '
                         'corner square, see docs/calibration.md'))
-        self.declare_parameter('board_yaw_deg', 90.0, ParameterDescriptor(
+        self.declare_parameter('board_yaw_deg', pose.yaw_deg, ParameterDescriptor(
             description='Angle from robot +x to board +X in degrees, counter-clockwise seen '
                         'from above'))
         self.declare_parameter('point_pairs_file', '', ParameterDescriptor(

@@ -59,8 +59,9 @@ class SimCellNode(Node):
             **fixed))
         self.declare_parameter('noise_sigma', 2.0, ParameterDescriptor(
             description='Camera pixel noise, grey levels', **fixed))
-        self.declare_parameter('emulator_link', default_emulator_link(), ParameterDescriptor(
-            description="Symlink to the emulated arm's pty: the dobot node's port", **fixed))
+        self.declare_parameter('emulator_link', '', ParameterDescriptor(
+            description="Symlink to the emulated arm's pty, the dobot node's port (empty = "
+                        '$ROS_HOME/pointing_teach/sim_magician)', **fixed))
         self.declare_parameter('emulator_time_scale', 1.0, ParameterDescriptor(
             description='Emulated motion time factor (1.0 real time, 0.1 ten times faster)',
             **fixed))
@@ -71,7 +72,8 @@ class SimCellNode(Node):
         try:
             self.emulator = MagicianEmulator(
                 time_scale=float(self.get_parameter('emulator_time_scale').value),
-                link=self._prepare_link(str(self.get_parameter('emulator_link').value)))
+                link=self._prepare_link(str(self.get_parameter('emulator_link').value)
+                                        or default_emulator_link()))
             self.world = SimWorld.from_font(
                 split, seed=int(self.get_parameter('seed').value),
                 noise_sigma=float(self.get_parameter('noise_sigma').value), draw_tool=True,
@@ -98,10 +100,8 @@ class SimCellNode(Node):
             self._publisher.topic_name, self.port))
 
     @staticmethod
-    def _prepare_link(link: str) -> Optional[str]:
+    def _prepare_link(link: str) -> str:
         """Return the link path after removing a stale link a previous run left behind."""
-        if not link:
-            return None
         os.makedirs(os.path.dirname(os.path.abspath(link)), exist_ok=True)
         if os.path.islink(link):
             os.unlink(link)

@@ -1,0 +1,8 @@
+# Parameters of the localizer: ros2 run pointing_teach localizer --ros-args --params-file localizer.yaml
+localizer:
+  ros__parameters:
+    weights: ''              # empty: the weights shipped with the package
+    library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects (ROS_HOME: ~/.ros)
+    label: ''                # id of the next taught object; empty: object-1, object-2, ...
+    exemplar_crop_px: 48     # side of the exemplar crop stored with each object
+    max_image_age_s: 2.0     # teach refuses a latest image older than this

@@ -1,0 +1,59 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Launch the cell as separate processes: ``ros2 launch pointing_teach cell.launch.py``.
+
+``hardware:=false`` (the default) runs the simulated cell; ``hardware:=true`` the camera and the
+Magician. Each node reads its parameter file from the package's config/ folder; pass your own
+with ``<node>_params:=/path/to/file.yaml``.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition, UnlessCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'pointing_teach'
+# The nodes of both cells, and where they come from: 'sim' only simulated, 'hw' only hardware.
+NODES = [('sim_cell', 'sim'), ('camera', 'hw'), ('dobot', None), ('localizer', None),
+         ('finder', None), ('calibration', None)]
+SIM_ARM_PORT = os.path.join(os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')),
+                            PACKAGE, 'sim_magician')
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Declare the arguments and the nodes of the cell."""
+    config = os.path.join(get_package_share_directory(PACKAGE), 'config')
+    hardware = LaunchConfiguration('hardware')
+    actions = [DeclareLaunchArgument('hardware', default_value='false',
+                                     description='true: real camera and Magician')]
+    for name, only in NODES:
+        params = LaunchConfiguration(name + '_params')
+        actions.append(DeclareLaunchArgument(
+            name + '_params', default_value=os.path.join(config, name + '.yaml'),
+            description='parameter file of the %s node' % name))
+        condition = {'sim': UnlessCondition(hardware), 'hw': IfCondition(hardware)}.get(only)
+        if name == 'dobot':
+            # In simulation the arm is the emulator behind sim_cell's link.
+            actions.append(Node(package=PACKAGE, executable=name, name=name,
+                                parameters=[params, {'port': SIM_ARM_PORT}],
+                                condition=UnlessCondition(hardware)))
+            condition = IfCondition(hardware)
+        actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=[params],
+                            condition=condition, output='screen'))
+    return LaunchDescription(actions)

@@ -1,0 +1,173 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The calibration node over rclpy, on boards rendered by the simulated camera."""
+
+from geometry_msgs.msg import PointStamped
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
+import yaml
+
+from pointing_teach.nodes.calibration_node import CalibrationNode
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.robot.calibration import BoardPose
+from pointing_teach.sim.world import SimWorld
+
+
+class Rig:
+    """A calibration node, a camera stand-in and a client on one executor."""
+
+    def __init__(self, context, executor, spin_until, calibration_file, **parameters):
+        self.spin_until = spin_until
+        overrides = [Parameter('calibration_file', value=str(calibration_file))] + [
+            Parameter(name, value=value) for name, value in parameters.items()]
+        self.node = CalibrationNode(context=context, parameter_overrides=overrides)
+        self.client = rclpy.create_node('client', context=context)
+        self.camera = self.client.create_publisher(Image, 'image_raw', 1)
+        self.pixels = self.client.create_publisher(PointStamped, 'object_pixel', 10)
+        self.positions = []
+        self.client.create_subscription(PointStamped, 'object_position', self.positions.append,
+                                        10)
+        executor.add_node(self.node)
+        executor.add_node(self.client)
+
+    def show(self, rgb) -> None:
+        """Publish a frame until the node holds it."""
+        before = self.node.latest.received_at
+        for _ in range(50):
+            self.camera.publish(array_to_image(rgb, 'rgb8'))
+            if self.spin_until(lambda: self.node.latest.received_at != before, timeout=0.2):
+                return
+        raise AssertionError('the node never received the frame')
+
+    def calibrate(self) -> Trigger.Response:
+        """Call the calibrate service."""
+        client = self.client.create_client(Trigger, 'calibrate')
+        assert self.spin_until(client.service_is_ready, timeout=10.0)
+        future = client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, timeout=30.0)
+        return future.result()
+
+    def convert(self, u: float, v: float, wait: float = 5.0):
+        """Publish an object pixel; return the object_position it became (None if none)."""
+        count = len(self.positions)
+        msg = PointStamped()
+        msg.header.stamp.sec = 42
+        msg.header.frame_id = 'camera_optical'
+        msg.point.x, msg.point.y = u, v
+        for _ in range(int(wait / 0.2)):
+            self.pixels.publish(msg)
+            if self.spin_until(lambda: len(self.positions) > count, timeout=0.2):
+                return self.positions[-1]
+        return None
+
+
+def _world(yaw_deg: float = 90.0, origin=(280.0, -80.0)) -> SimWorld:
+    world = SimWorld.from_font(seed=3, board_pose=BoardPose(origin, yaw_deg))
+    world.show_board(True)
+    return world
+
+
+def _check_positions(rig: Rig, world: SimWorld, table_z_mm: float = -40.0) -> None:
+    for x_mm, y_mm in [(220.0, -60.0), (270.0, 40.0), (240.0, 90.0)]:
+        u, v = world.camera.robot_to_pixel(x_mm, y_mm)
+        position = rig.convert(u, v)
+        assert position is not None, 'no object_position published'
+        assert position.header.frame_id == 'magician_base'
+        assert position.header.stamp.sec == 42
+        assert position.point.x == pytest.approx(x_mm / 1000.0, abs=0.001)
+        assert position.point.y == pytest.approx(y_mm / 1000.0, abs=0.001)
+        assert position.point.z == pytest.approx(table_z_mm / 1000.0)
+
+
+def test_calibrate_on_the_board_saves_and_maps_pixels(ros_context, executor, spin_until,
+                                                      tmp_path):
+    path = tmp_path / 'calibration.yaml'
+    rig = Rig(ros_context, executor, spin_until, path)
+    world = _world()
+    rig.show(world.render())
+    response = rig.calibrate()
+    assert response.success, response.message
+    rms = float(response.message.split('RMS ')[1].split(' mm')[0])
+    assert rms <= 1.0
+    assert yaml.safe_load(path.read_text())['source'] == 'chessboard'
+    _check_positions(rig, world)
+
+
+def test_a_rotated_board_is_oriented_by_its_pose(ros_context, executor, spin_until, tmp_path):
+    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml', board_yaw_deg=60.0,
+              board_origin_mm=[190.0, -40.0], table_z_mm=-35.0)
+    world = _world(60.0, (190.0, -40.0))
+    rig.show(world.render())
+    assert rig.calibrate().success
+    _check_positions(rig, world, table_z_mm=-35.0)
+
+
+def test_without_a_board_the_previous_calibration_stays(ros_context, executor, spin_until,
+                                                        tmp_path):
+    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml')
+    world = _world()
+    rig.show(world.render())
+    assert rig.calibrate().success
+    world.show_board(False)
+    rig.show(world.render())
+    response = rig.calibrate()
+    assert not response.success
+    assert 'previous one stays in force' in response.message
+    assert 'board' in response.message
+    _check_positions(rig, world)
+
+
+def test_before_any_calibration_nothing_is_published(ros_context, executor, spin_until,
+                                                     tmp_path):
+    rig = Rig(ros_context, executor, spin_until, tmp_path / 'missing.yaml')
+    assert rig.node.calibration is None
+    assert rig.convert(320.0, 240.0, wait=1.0) is None
+    response = rig.calibrate()
+    assert not response.success and 'no image received' in response.message
+
+
+def test_a_saved_calibration_is_loaded_at_start(ros_context, executor, spin_until, tmp_path):
+    path = tmp_path / 'c.yaml'
+    first = Rig(ros_context, executor, spin_until, path)
+    world = _world()
+    first.show(world.render())
+    assert first.calibrate().success
+    executor.remove_node(first.node)
+    first.node.destroy_node()
+    second = CalibrationNode(context=ros_context, parameter_overrides=[
+        Parameter('calibration_file', value=str(path))])
+    assert second.calibration is not None
+    assert second.calibration.rms_error_mm <= 1.0
+    second.destroy_node()
+
+
+def test_manual_point_pairs(ros_context, executor, spin_until, tmp_path):
+    world = _world()
+    robot = [(200.0, -100.0), (300.0, -100.0), (300.0, 100.0), (200.0, 100.0), (250.0, 0.0)]
+    pairs = [{'pixel': list(world.camera.robot_to_pixel(*xy)), 'robot_mm': list(xy)}
+             for xy in robot]
+    pairs_file = tmp_path / 'pairs.yaml'
+    pairs_file.write_text(yaml.safe_dump({'pairs': pairs}))
+    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml',
+              point_pairs_file=str(pairs_file))
+    response = rig.calibrate()
+    assert response.success and 'manual (5 points)' in response.message
+    _check_positions(rig, world)
+    pairs_file.write_text(yaml.safe_dump({'pairs': pairs[:3]}))
+    response = rig.calibrate()
+    assert not response.success and 'too few' in response.message

@@ -1,0 +1,114 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The sim_cell node over rclpy: its camera, its services and its emulated arm's port."""
+
+import json
+import os
+import stat
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from pointing_teach.nodes.image_codec import image_to_array
+from pointing_teach.nodes.sim_cell_node import SimCellNode
+from pointing_teach.nodes.runtime import StartupError
+
+
+@pytest.fixture
+def sim(ros_context, executor, tmp_path):
+    """Return a running sim_cell node whose arm port is linked in tmp_path."""
+    node = SimCellNode(context=ros_context, parameter_overrides=[
+        Parameter('emulator_link', value=str(tmp_path / 'arm')), Parameter('fps', value=20.0),
+        Parameter('seed', value=4)])
+    executor.add_node(node)
+    return node
+
+
+@pytest.fixture
+def client(ros_context, executor):
+    """Return a client node that keeps the images it receives."""
+    node = rclpy.create_node('client', context=ros_context)
+    node.images = []
+    node.create_subscription(Image, 'image_raw', node.images.append, 2)
+    executor.add_node(node)
+    return node
+
+
+def _call(client, spin_until, name, data=None):
+    kind = Trigger if data is None else SetBool
+    service = client.create_client(kind, name)
+    assert spin_until(service.service_is_ready, timeout=10.0)
+    request = kind.Request()
+    if data is not None:
+        request.data = data
+    future = service.call_async(request)
+    assert spin_until(future.done, timeout=10.0)
+    return future.result()
+
+
+def _next_image(client, spin_until) -> np.ndarray:
+    count = len(client.images)
+    assert spin_until(lambda: len(client.images) > count + 1, timeout=10.0)
+    msg = client.images[-1]
+    assert (msg.width, msg.height, msg.encoding) == (640, 480, 'rgb8')
+    assert msg.header.frame_id == 'camera_optical'
+    return image_to_array(msg).astype(int)
+
+
+def test_arm_port_is_a_pty_behind_the_link(sim, tmp_path):
+    link = tmp_path / 'arm'
+    assert sim.port == str(link) and os.path.islink(link)
+    assert stat.S_ISCHR(os.stat(link).st_mode)
+
+
+def test_point_at_shows_a_hand_at_a_named_object(sim, client, spin_until):
+    before = _next_image(client, spin_until)
+    response = _call(client, spin_until, 'sim/point_at')
+    assert response.success
+    name = response.message.split(': a hand points at it')[0]
+    assert name == sim.world.target and name in sim.world.names()
+    hand = sim.world.hand
+    after = _next_image(client, spin_until)
+    x0, y0, x1, y1 = (int(v) for v in hand.box_px)
+    changed = np.abs(after[y0:y1, x0:x1] - before[y0:y1, x0:x1]).mean()
+    elsewhere = np.abs(after[:40, :40] - before[:40, :40]).mean()
+    assert changed > 4 * elsewhere + 5, 'the hand does not show in the image'
+
+
+def test_shuffle_keeps_the_target_and_removes_the_hand(sim, client, spin_until):
+    target = _call(client, spin_until, 'sim/point_at').message.split(':')[0]
+    response = _call(client, spin_until, 'sim/shuffle')
+    assert response.success and target in response.message
+    assert sim.world.hand is None and target in sim.world.names()
+
+
+def test_board_and_truth(sim, client, spin_until):
+    assert _call(client, spin_until, 'sim/show_board', True).success
+    assert sim.world.board_shown
+    truth = json.loads(_call(client, spin_until, 'sim/truth').message)
+    assert truth['board_shown'] and len(truth['objects']) == len(sim.world.names())
+    assert _call(client, spin_until, 'sim/show_board', False).success
+    assert not sim.world.board_shown
+
+
+def test_bad_split_is_refused(ros_context, tmp_path):
+    with pytest.raises(StartupError, match="split must be 'test' or 'train'"):
+        SimCellNode(context=ros_context, parameter_overrides=[
+            Parameter('split', value='validation'),
+            Parameter('emulator_link', value=str(tmp_path / 'arm'))])
