@@ -30,8 +30,9 @@ def test_ci_runs_readme_command_two_exactly():
     assert _readme_commands()[1] == ci_last_line
 
 
-def test_readme_command_one_sets_up_the_same_way_and_stays_on_localhost():
+def test_readme_command_one_sets_up_the_same_way_and_runs_the_demo():
     setup_one, setup_two = (command.split(' && .venv/bin/pip install -q -c')[0]
                             for command in _readme_commands())
     assert setup_one == setup_two
-    assert 'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST' in _readme_commands()[0]
+    assert _readme_commands()[0].endswith(
+        '.venv/bin/demo --rounds 10 --json demo_output/report.json')

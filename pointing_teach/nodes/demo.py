@@ -327,6 +327,7 @@ def main(argv: Optional[List[str]] = None) -> int:
               summary['position_error_mm']['median'], summary['latency_s']['teach']['median'],
               summary['latency_s']['find']['median']))
     if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json, 'w') as stream:
             json.dump(report, stream, indent=1)
     return 0 if summary['picked_right'] == summary['rounds'] else 1
