@@ -16,7 +16,7 @@
 
 import os
 import time
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Optional
 
 import pytest
 
@@ -70,3 +70,49 @@ def spin_until(executor: object) -> Callable[[Callable[[], bool], float], bool]:
         return condition()
 
     return wait
+
+
+@pytest.fixture
+def call(spin_until) -> Callable[..., object]:
+    """Return ``call(node, service, data=None, timeout=30.0, ready_timeout=10.0)``.
+
+    It calls a Trigger service, or a SetBool service when ``data`` is given, and returns the
+    answer. The test fails when the service does not appear within ``ready_timeout`` seconds or
+    does not answer within ``timeout``.
+    """
+    from std_srvs.srv import SetBool, Trigger
+
+    def call_service(node, service: str, data: Optional[bool] = None, timeout: float = 30.0,
+                     ready_timeout: float = 10.0):
+        kind = Trigger if data is None else SetBool
+        client = node.create_client(kind, service)
+        try:
+            assert spin_until(client.service_is_ready, timeout=ready_timeout), (
+                service + ' never appeared')
+            request = kind.Request()
+            if data is not None:
+                request.data = data
+            future = client.call_async(request)
+            assert spin_until(future.done, timeout=timeout), service + ' gave no answer'
+            return future.result()
+        finally:
+            node.destroy_client(client)
+
+    return call_service
+
+
+@pytest.fixture(scope='session')
+def tiny_model(tmp_path_factory):
+    """Return a small untrained PointingModel loaded from its own weights file.
+
+    For tests of the nodes' behaviour, which does not depend on what the network learned.
+    """
+    from pointing_teach.vision.inference import PointingModel
+    from pointing_teach.vision.model import build_model, ModelConfig
+    from pointing_teach.vision.scenes import SceneConfig
+    from pointing_teach.vision.weights_io import save_weights
+
+    path = str(tmp_path_factory.mktemp('weights') / 'tiny.pt')
+    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {})
+    return PointingModel.load(path)

@@ -31,8 +31,9 @@ from pointing_teach.sim.world import SimWorld
 class Rig:
     """A calibration node, a camera stand-in and a client on one executor."""
 
-    def __init__(self, context, executor, spin_until, calibration_file, **parameters):
+    def __init__(self, context, executor, spin_until, call, calibration_file, **parameters):
         self.spin_until = spin_until
+        self._call = call
         overrides = [Parameter('calibration_file', value=str(calibration_file))] + [
             Parameter(name, value=value) for name, value in parameters.items()]
         self.node = CalibrationNode(context=context, parameter_overrides=overrides)
@@ -56,11 +57,7 @@ class Rig:
 
     def calibrate(self) -> Trigger.Response:
         """Call the calibrate service."""
-        client = self.client.create_client(Trigger, 'calibrate')
-        assert self.spin_until(client.service_is_ready, timeout=10.0)
-        future = client.call_async(Trigger.Request())
-        assert self.spin_until(future.done, timeout=30.0)
-        return future.result()
+        return self._call(self.client, 'calibrate')
 
     def convert(self, u: float, v: float, wait: float = 5.0):
         """Publish an object pixel; return the object_position it became (None if none)."""
@@ -94,10 +91,10 @@ def _check_positions(rig: Rig, world: SimWorld, table_z_mm: float = -40.0) -> No
         assert position.point.z == pytest.approx(table_z_mm / 1000.0)
 
 
-def test_calibrate_on_the_board_saves_and_maps_pixels(ros_context, executor, spin_until,
+def test_calibrate_on_the_board_saves_and_maps_pixels(ros_context, executor, spin_until, call,
                                                       tmp_path):
     path = tmp_path / 'calibration.yaml'
-    rig = Rig(ros_context, executor, spin_until, path)
+    rig = Rig(ros_context, executor, spin_until, call, path)
     world = _world()
     rig.show(world.render())
     response = rig.calibrate()
@@ -108,8 +105,9 @@ def test_calibrate_on_the_board_saves_and_maps_pixels(ros_context, executor, spi
     _check_positions(rig, world)
 
 
-def test_a_rotated_board_is_oriented_by_its_pose(ros_context, executor, spin_until, tmp_path):
-    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml', board_yaw_deg=60.0,
+def test_a_rotated_board_is_oriented_by_its_pose(ros_context, executor, spin_until, call,
+                                                 tmp_path):
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'c.yaml', board_yaw_deg=60.0,
               board_origin_mm=[190.0, -40.0], table_z_mm=-35.0)
     world = _world(60.0, (190.0, -40.0))
     rig.show(world.render())
@@ -117,9 +115,9 @@ def test_a_rotated_board_is_oriented_by_its_pose(ros_context, executor, spin_unt
     _check_positions(rig, world, table_z_mm=-35.0)
 
 
-def test_without_a_board_the_previous_calibration_stays(ros_context, executor, spin_until,
+def test_without_a_board_the_previous_calibration_stays(ros_context, executor, spin_until, call,
                                                         tmp_path):
-    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml')
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'c.yaml')
     world = _world()
     rig.show(world.render())
     assert rig.calibrate().success
@@ -132,18 +130,19 @@ def test_without_a_board_the_previous_calibration_stays(ros_context, executor, s
     _check_positions(rig, world)
 
 
-def test_before_any_calibration_nothing_is_published(ros_context, executor, spin_until,
+def test_before_any_calibration_nothing_is_published(ros_context, executor, spin_until, call,
                                                      tmp_path):
-    rig = Rig(ros_context, executor, spin_until, tmp_path / 'missing.yaml')
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'missing.yaml')
     assert rig.node.calibration is None
     assert rig.convert(320.0, 240.0, wait=1.0) is None
     response = rig.calibrate()
     assert not response.success and 'no image received' in response.message
 
 
-def test_a_saved_calibration_is_loaded_at_start(ros_context, executor, spin_until, tmp_path):
+def test_a_saved_calibration_is_loaded_at_start(ros_context, executor, spin_until, call,
+                                                tmp_path):
     path = tmp_path / 'c.yaml'
-    first = Rig(ros_context, executor, spin_until, path)
+    first = Rig(ros_context, executor, spin_until, call, path)
     world = _world()
     first.show(world.render())
     assert first.calibrate().success
@@ -156,14 +155,14 @@ def test_a_saved_calibration_is_loaded_at_start(ros_context, executor, spin_unti
     second.destroy_node()
 
 
-def test_manual_point_pairs(ros_context, executor, spin_until, tmp_path):
+def test_manual_point_pairs(ros_context, executor, spin_until, call, tmp_path):
     world = _world()
     robot = [(200.0, -100.0), (300.0, -100.0), (300.0, 100.0), (200.0, 100.0), (250.0, 0.0)]
     pairs = [{'pixel': list(world.camera.robot_to_pixel(*xy)), 'robot_mm': list(xy)}
              for xy in robot]
     pairs_file = tmp_path / 'pairs.yaml'
     pairs_file.write_text(yaml.safe_dump({'pairs': pairs}))
-    rig = Rig(ros_context, executor, spin_until, tmp_path / 'c.yaml',
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'c.yaml',
               point_pairs_file=str(pairs_file))
     response = rig.calibrate()
     assert response.success and 'manual (5 points)' in response.message

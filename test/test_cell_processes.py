@@ -30,7 +30,6 @@ import time
 
 import pytest
 import rclpy
-from std_srvs.srv import SetBool, Trigger
 
 BIN = pathlib.Path(sys.executable).parent
 DROP_MM = (150.0, 150.0)
@@ -69,65 +68,43 @@ def processes(tmp_path):
         except subprocess.TimeoutExpired:
             process.kill()
         log.close()
+        # Shown by pytest only when the test failed.
+        tail = (tmp_path / (name + '.log')).read_text()[-4000:]
+        print('--- %s (exit %s)\n%s' % (name, process.returncode, tail))
 
 
-class Client:
-    """A plain rclpy client of the cell's services."""
+def test_teach_find_pick_across_processes(processes, ros_context, executor, call):
+    user = rclpy.create_node('readme_user', context=ros_context)
+    executor.add_node(user)
 
-    def __init__(self, context, executor, spin_until, processes, logs):
-        self.node = rclpy.create_node('readme_user', context=context)
-        executor.add_node(self.node)
-        self.spin_until = spin_until
-        self.processes = processes
-        self.logs = logs
+    def service(name, data=None, timeout=60.0):
+        return call(user, name, data, timeout, ready_timeout=90.0)
 
-    def call(self, name, data=None, timeout=60.0):
-        """Call a service like ``ros2 service call`` would; fail with the nodes' logs."""
-        kind = Trigger if data is None else SetBool
-        client = self.node.create_client(kind, name)
-        if not self.spin_until(client.service_is_ready, timeout=90.0):
-            pytest.fail('service %s never appeared:\n%s' % (name, self.logs()))
-        request = kind.Request()
-        if data is not None:
-            request.data = data
-        future = client.call_async(request)
-        if not self.spin_until(future.done, timeout=timeout):
-            pytest.fail('%s gave no answer:\n%s' % (name, self.logs()))
-        return future.result()
-
-
-def test_teach_find_pick_across_processes(processes, tmp_path, ros_context, executor,
-                                          spin_until):
-    def logs():
-        return '\n'.join('--- %s\n%s' % (name, (tmp_path / (name + '.log')).read_text()[-3000:])
-                         for name, _, _ in processes)
-
-    user = Client(ros_context, executor, spin_until, processes, logs)
-    refused = user.call('pick')
+    refused = service('pick')
     assert not refused.success and 'object_position' in refused.message
 
-    assert user.call('sim/show_board', True).success
+    assert service('sim/show_board', True).success
     time.sleep(1.0)
-    calibration = user.call('calibrate')
+    calibration = service('calibrate')
     assert calibration.success, calibration.message
-    assert user.call('sim/show_board', False).success
+    assert service('sim/show_board', False).success
 
-    target = user.call('sim/point_at').message.split(': a hand points at it')[0]
+    target = service('sim/point_at').message.split(': a hand points at it')[0]
     time.sleep(1.0)
-    taught = user.call('teach_object')
+    taught = service('teach_object')
     assert taught.success and taught.message.startswith('object-1: taught at pixel')
 
-    assert user.call('sim/shuffle').success
+    assert service('sim/shuffle').success
     time.sleep(1.0)
-    found = user.call('find_object')
+    found = service('find_object')
     assert found.success, found.message
     time.sleep(0.5)
-    picked = user.call('pick', timeout=120.0)
-    assert picked.success, picked.message + logs()
+    picked = service('pick', timeout=120.0)
+    assert picked.success, picked.message
 
-    truth = json.loads(user.call('sim/truth').message)
+    truth = json.loads(service('sim/truth').message)
     at_drop = [o['name'] for o in truth['objects']
                if math.dist(o['xy_mm'], DROP_MM) < 10.0]
     assert at_drop == [target], 'the object at the drop pose is not the one taught'
-    for _, _, process in processes:
-        assert process.poll() is None, logs()
+    for name, _, process in processes:
+        assert process.poll() is None, name + ' exited'

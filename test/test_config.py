@@ -25,21 +25,8 @@ from pointing_teach.nodes.camera_node import CameraNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.sim_cell_node import SimCellNode
-from pointing_teach.vision.inference import PointingModel
-from pointing_teach.vision.model import build_model, ModelConfig
-from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.weights_io import save_weights
 
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
-
-
-@pytest.fixture(scope='module')
-def model(tmp_path_factory) -> PointingModel:
-    """Return a small untrained model: the parameters do not depend on the weights."""
-    path = str(tmp_path_factory.mktemp('weights') / 'tiny.pt')
-    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
-                 0.5, {})
-    return PointingModel.load(path)
 
 
 def _make(name, context, model, tmp_path, overrides):
@@ -62,13 +49,13 @@ OVERRIDES = {
 
 
 @pytest.mark.parametrize('name', sorted(OVERRIDES))
-def test_parameter_file_matches_the_node(name, ros_context, model, tmp_path):
+def test_parameter_file_matches_the_node(name, ros_context, tiny_model, tmp_path):
     document = yaml.safe_load((CONFIG / (name + '.yaml')).read_text())
     assert list(document) == [name]
     values = document[name]['ros__parameters']
     overrides = {key: str(tmp_path / value) if value.isupper() else value
                  for key, value in OVERRIDES[name].items()}
-    node = _make(name, ros_context, model, tmp_path,
+    node = _make(name, ros_context, tiny_model, tmp_path,
                  [Parameter(key, value=value) for key, value in overrides.items()])
     try:
         for key, value in values.items():

@@ -32,19 +32,6 @@ from pointing_teach.library import ObjectLibrary
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
 from pointing_teach.nodes.localizer_node import LocalizerNode
-from pointing_teach.vision.inference import PointingModel
-from pointing_teach.vision.model import build_model, ModelConfig
-from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.weights_io import save_weights
-
-
-@pytest.fixture(scope='module')
-def model(tmp_path_factory) -> PointingModel:
-    """Return a small untrained model loaded from its own weights file."""
-    path = str(tmp_path_factory.mktemp('weights') / 'tiny.pt')
-    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
-                 0.5, {})
-    return PointingModel.load(path)
 
 
 @pytest.fixture
@@ -56,8 +43,10 @@ def scene() -> np.ndarray:
 class Cell:
     """The two nodes, a camera stand-in and a client, on one executor."""
 
-    def __init__(self, context, executor, spin_until, model, library_dir, **finder_parameters):
+    def __init__(self, context, executor, spin_until, call, model, library_dir,
+                 **finder_parameters):
         self.spin_until = spin_until
+        self._call = call
         library = Parameter('library_dir', value=str(library_dir))
         self.localizer = LocalizerNode(model=model, context=context,
                                        parameter_overrides=[library])
@@ -92,17 +81,13 @@ class Cell:
 
     def call(self, service: str) -> Trigger.Response:
         """Call a Trigger service and return its response."""
-        client = self.client.create_client(Trigger, service)
-        assert self.spin_until(lambda: client.service_is_ready(), timeout=10.0)
-        future = client.call_async(Trigger.Request())
-        assert self.spin_until(future.done, timeout=30.0)
-        return future.result()
+        return self._call(self.client, service)
 
 
 @pytest.fixture
-def cell(ros_context, executor, spin_until, model, tmp_path):
+def cell(ros_context, executor, spin_until, call, tiny_model, tmp_path):
     """Return a Cell on a fresh library."""
-    return Cell(ros_context, executor, spin_until, model, tmp_path / 'objects')
+    return Cell(ros_context, executor, spin_until, call, tiny_model, tmp_path / 'objects')
 
 
 def test_services_before_any_image_say_so(cell):
@@ -112,13 +97,14 @@ def test_services_before_any_image_say_so(cell):
     assert not find.success and 'no object has been taught yet' in find.message
 
 
-def test_teach_stores_the_object_and_publishes_pixel_and_overlay(cell, scene, model, tmp_path):
+def test_teach_stores_the_object_and_publishes_pixel_and_overlay(cell, scene, tiny_model,
+                                                                 tmp_path):
     cell.show(scene, frame_id='top_camera')
     response = cell.call('teach_object')
     assert response.success, response.message
     assert response.message.startswith('object-1: taught at pixel (')
-    stored = ObjectLibrary(tmp_path / 'objects').load('object-1', model.weights_sha256)
-    assert stored.feature.shape == (model.feature_dim,)
+    stored = ObjectLibrary(tmp_path / 'objects').load('object-1', tiny_model.weights_sha256)
+    assert stored.feature.shape == (tiny_model.feature_dim,)
     assert cell.spin_until(lambda: cell.received['taught_object']
                            and cell.received['localizer/attention'], timeout=5.0)
     pixel = cell.received['taught_object'][0]
@@ -190,9 +176,9 @@ def test_stale_image_is_refused(cell, scene):
     assert not response.success and 's old' in response.message
 
 
-def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, model, scene,
-                                            tmp_path):
-    cell = Cell(ros_context, executor, spin_until, model, tmp_path / 'objects',
+def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, call,
+                                            tiny_model, scene, tmp_path):
+    cell = Cell(ros_context, executor, spin_until, call, tiny_model, tmp_path / 'objects',
                 confidence_threshold=0.0)
     cell.show(scene)
     assert cell.call('teach_object').success

@@ -23,7 +23,6 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
-from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.sim_cell_node import SimCellNode
@@ -50,18 +49,6 @@ def client(ros_context, executor):
     return node
 
 
-def _call(client, spin_until, name, data=None):
-    kind = Trigger if data is None else SetBool
-    service = client.create_client(kind, name)
-    assert spin_until(service.service_is_ready, timeout=10.0)
-    request = kind.Request()
-    if data is not None:
-        request.data = data
-    future = service.call_async(request)
-    assert spin_until(future.done, timeout=10.0)
-    return future.result()
-
-
 def _next_image(client, spin_until) -> np.ndarray:
     count = len(client.images)
     assert spin_until(lambda: len(client.images) > count + 1, timeout=10.0)
@@ -77,9 +64,9 @@ def test_arm_port_is_a_pty_behind_the_link(sim, tmp_path):
     assert stat.S_ISCHR(os.stat(link).st_mode)
 
 
-def test_point_at_shows_a_hand_at_a_named_object(sim, client, spin_until):
+def test_point_at_shows_a_hand_at_a_named_object(sim, client, spin_until, call):
     before = _next_image(client, spin_until)
-    response = _call(client, spin_until, 'sim/point_at')
+    response = call(client, 'sim/point_at')
     assert response.success
     name = response.message.split(': a hand points at it')[0]
     assert name == sim.world.target and name in sim.world.names()
@@ -91,19 +78,19 @@ def test_point_at_shows_a_hand_at_a_named_object(sim, client, spin_until):
     assert changed > 4 * elsewhere + 5, 'the hand does not show in the image'
 
 
-def test_shuffle_keeps_the_target_and_removes_the_hand(sim, client, spin_until):
-    target = _call(client, spin_until, 'sim/point_at').message.split(':')[0]
-    response = _call(client, spin_until, 'sim/shuffle')
+def test_shuffle_keeps_the_target_and_removes_the_hand(sim, client, spin_until, call):
+    target = call(client, 'sim/point_at').message.split(':')[0]
+    response = call(client, 'sim/shuffle')
     assert response.success and target in response.message
     assert sim.world.hand is None and target in sim.world.names()
 
 
-def test_board_and_truth(sim, client, spin_until):
-    assert _call(client, spin_until, 'sim/show_board', True).success
+def test_board_and_truth(sim, client, spin_until, call):
+    assert call(client, 'sim/show_board', True).success
     assert sim.world.board_shown
-    truth = json.loads(_call(client, spin_until, 'sim/truth').message)
+    truth = json.loads(call(client, 'sim/truth').message)
     assert truth['board_shown'] and len(truth['objects']) == len(sim.world.names())
-    assert _call(client, spin_until, 'sim/show_board', False).success
+    assert call(client, 'sim/show_board', False).success
     assert not sim.world.board_shown
 
 

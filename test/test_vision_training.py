@@ -62,7 +62,7 @@ def test_iou_of_same_size_boxes() -> None:
 
 def test_short_training_beats_chance_by_a_wide_margin() -> None:
     generator = easy_generator()
-    config = TrainConfig(steps=150, batch_size=16, lr=3e-3, warmup_steps=10, absent_every=0,
+    config = TrainConfig(steps=100, batch_size=12, lr=3e-3, warmup_steps=10, absent_every=0,
                          log_every=50, curriculum=())
     model = train(TINY, config, generator)['model']
     batch = collate([generator.pair(12345, i) for i in range(200)])
