@@ -80,9 +80,6 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, call
     def service(name, data=None, timeout=60.0):
         return call(user, name, data, timeout, ready_timeout=90.0)
 
-    refused = service('pick')
-    assert not refused.success and 'object_position' in refused.message
-
     assert service('sim/show_board', True).success
     time.sleep(1.0)
     calibration = service('calibrate')

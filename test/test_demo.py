@@ -1,0 +1,51 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The demo end to end on the simulated cell: its report, its pictures, its exit status.
+
+Whether the rounds succeed depends on the model (``demo`` and ``evaluate`` measure that); this
+test checks that a round runs every step over ROS and reports what really happened.
+"""
+
+import json
+import math
+
+from pointing_teach.nodes import demo
+
+
+def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
+    report_path = tmp_path / 'report.json'
+    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--seed', '2',
+                        '--output', str(tmp_path / 'out'), '--json', str(report_path)])
+    report = json.loads(report_path.read_text())
+    summary, rounds = report['summary'], report['rounds']
+    assert [r['index'] for r in rounds] == [1, 2]
+    assert 'calibrated from chessboard' in summary['calibration']
+    assert status == (0 if summary['picked_right'] == 2 else 1)
+    for r in rounds:
+        assert r['taught'] and r['teach_s'] > 0
+        assert math.isfinite(r['teach_pixel_error'])
+        assert (tmp_path / 'out' / ('round%02d_teach.png' % r['index'])).stat().st_size > 1000
+        if r['found']:
+            assert (tmp_path / 'out' / ('round%02d_find.png' % r['index'])).is_file()
+            assert math.isfinite(r['find_pixel_error']) and r['pick_s'] > 0
+        assert not r['picked_right'] or r['picked'] == r['target']
+    assert (tmp_path / 'out' / 'state' / 'calibration.yaml').is_file()
+    assert not (tmp_path / 'ros_home' / 'pointing_teach' / 'calibration.yaml').exists()
+
+
+def test_short_names_drop_the_code_points():
+    assert demo.short_name('U+1F34E red apple') == 'red apple'
+    assert demo.short_name('U+1F34E') == 'U+1F34E'
