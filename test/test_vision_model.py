@@ -49,8 +49,8 @@ def test_beam_geometry_known_cells() -> None:
     # Orientation 3 is 45 deg: the diagonal down-right.
     assert kernel_value(kernels, 3, 3, 3, h, w) == 1
     assert kernel_value(kernels, 3, 3, -3, h, w) == 0
-    # The hand's own cell is inside every beam.
-    assert kernels[:, h - 1, w - 1].eq(1).all()
+    # The hand's own cell is outside every beam: the hand is not the object.
+    assert kernels[:, h - 1, w - 1].eq(0).all()
 
 
 def test_bank_maps_hold_inside_and_outside_values() -> None:
@@ -58,7 +58,8 @@ def test_bank_maps_hold_inside_and_outside_values() -> None:
     assert bank.shape == (24, 30, 5, 6)
     assert set(torch.unique(bank).tolist()) == {0.0, -2.0}
     # Hand at row 2, col 0 pointing right: the cells to its right on the same row are inside.
-    assert bank[0, 2 * 6 + 0, 2].eq(0.0).all()
+    assert bank[0, 2 * 6 + 0, 2, 1:].eq(0.0).all()
+    assert bank[0, 2 * 6 + 0, 2, 0] == -2.0
     assert bank[0, 2 * 6 + 0, 0, 3] == -2.0
 
 
@@ -66,8 +67,8 @@ def test_bank_maps_hold_inside_and_outside_values() -> None:
 def test_one_hot_soft_selection_equals_the_hand_picked_map(h, w, row, col, k) -> None:
     position = torch.zeros(1, h, w)
     position[0, row, col] = 1
-    orientation = torch.zeros(1, 24)
-    orientation[0, k] = 1
+    orientation = torch.zeros(1, 24, h, w)
+    orientation[0, k] = 1  # every cell would point along k; only the hand's cell counts
     selected = soft_modulation(position, orientation, 30.0, 0.0, -2.0)
     assert torch.allclose(selected[0], beam_bank(h, w)[k, row * w + col], atol=1e-5)
 
@@ -75,8 +76,8 @@ def test_one_hot_soft_selection_equals_the_hand_picked_map(h, w, row, col, k) ->
 def test_soft_selection_is_the_expectation_over_the_bank() -> None:
     generator = torch.Generator().manual_seed(0)
     position = spatial_softmax(torch.randn(2, 4, 5, generator=generator))
-    orientation = torch.softmax(torch.randn(2, 24, generator=generator), 1)
-    expected = torch.einsum('bk,bc,kcyx->byx', orientation, position.flatten(1),
+    orientation = torch.softmax(torch.randn(2, 24, 4, 5, generator=generator), 1)
+    expected = torch.einsum('bkc,bc,kcyx->byx', orientation.flatten(2), position.flatten(1),
                             beam_bank(4, 5, outside=-3.0))
     assert torch.allclose(soft_modulation(position, orientation, outside=-3.0), expected,
                           atol=1e-5)

@@ -27,7 +27,8 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
-from pointing_teach.vision.train import calibrate_threshold, train, TrainConfig
+from pointing_teach.vision.train import (beam_hits, calibrate_threshold, pointing_losses, train,
+                                         TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
@@ -137,3 +138,23 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--width', '0']) == 1
     assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
                                        '--width and --lr must be positive\n')
+
+
+def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:
+    # Target at pixel (61, 21): straight right of cell (row 0, col 0) centred on (21, 21).
+    hits, valid = beam_hits(torch.tensor([[61.0, 21.0]]), (3, 12), 24, 30.0)
+    assert hits[0, :, 0, 0].nonzero().flatten().tolist() == [0, 1, 23]
+    # Cell (row 2, col 10) is centred on (61, 29): the target is straight up (-90 = 270 deg).
+    assert hits[0, 18, 2, 10] == 1 and hits[0, 6, 2, 10] == 0
+    assert not valid[0, 0, 10] and valid[0, 0, 0]
+    # A perfect orientation map at every cell gives a near-zero direction loss.
+    p_o = hits / hits.sum(1, keepdim=True).clamp(min=1)
+    p_h = torch.zeros(1, 3, 12)
+    p_h[0, 0, 0] = 1
+    direction, hand = pointing_losses({'p_o_cells': p_o, 'p_h': p_h}, torch.tensor(
+        [[61.0, 21.0]]), ModelConfig())
+    assert direction < 1e-3 and hand < 1e-3
+    uniform = torch.full_like(p_o, 1 / 24)
+    direction, _ = pointing_losses({'p_o_cells': uniform, 'p_h': p_h}, torch.tensor(
+        [[61.0, 21.0]]), ModelConfig())
+    assert direction > 2.0

@@ -16,17 +16,18 @@
 
 For a feature map of h x w cells, the paper's bank holds one map per (orientation k, hand cell c):
 value ``inside`` at the cells q within a beam of ``beam_width_deg`` leaving c along orientation
-k, ``outside`` elsewhere; the hand's cell is inside its own beam. Orientation k points along
-``k * 360 / orientations`` degrees (0 = +x right, 90 = +y down, as in
+k, ``outside`` elsewhere (the hand's own cell included: the hand is not the object). Orientation
+k points along ``k * 360 / orientations`` degrees (0 = +x right, 90 = +y down, as in
 :mod:`pointing_teach.vision.scenes`).
 
-Whether q is inside depends only on the offset q - c, so the bank is a translated kernel, and its
-expectation under the hand-position distribution p_h(c) and orientation distribution p_o(k),
+The selection is the expectation of the bank under the hand's position p_h(c) and, at each cell,
+its orientation p_o(k | c):
 
-    x_m(q) = sum_k sum_c p_o(k) p_h(c) bank[k, c, q],
+    x_m(q) = sum_c sum_k p_h(c) p_o(k | c) bank[k, c, q].
 
-is a convolution of p_h with sum_k p_o(k) kernel_k. It is computed with FFTs, so a 640x480 frame
-(a 150 x 110 map, whose explicit bank would need 6.5 G values) costs milliseconds;
+Whether q is inside depends only on the offset q - c, so the bank is a translated kernel and the
+sum is K convolutions of p_h p_o(k | .) with kernel_k, computed with FFTs: a 640x480 frame (a
+150 x 110 map, whose explicit bank would need 6.5 G values) costs milliseconds.
 :func:`beam_bank` builds the explicit bank for small maps and tests.
 """
 
@@ -39,7 +40,7 @@ import torch
 def beam_kernels(h: int, w: int, orientations: int, beam_width_deg: float) -> torch.Tensor:
     """Return (orientations, 2h-1, 2w-1) float 0/1 masks; index [k, dy+h-1, dx+w-1] is offset.
 
-    1 means the offset (dx, dy) lies within half the beam width of orientation k (or is 0).
+    1 means the offset (dx, dy) is not 0 and lies within half the beam width of orientation k.
     """
     dy = torch.arange(-(h - 1), h, dtype=torch.float64)[:, None].expand(2 * h - 1, 2 * w - 1)
     dx = torch.arange(-(w - 1), w, dtype=torch.float64)[None, :].expand(2 * h - 1, 2 * w - 1)
@@ -49,7 +50,7 @@ def beam_kernels(h: int, w: int, orientations: int, beam_width_deg: float) -> to
     difference = torch.remainder(direction[None] - centres[:, None, None] + math.pi,
                                  2 * math.pi) - math.pi
     inside = difference.abs() <= math.radians(beam_width_deg) / 2 + 1e-9
-    inside |= (dx == 0) & (dy == 0)
+    inside &= (dx != 0) | (dy != 0)
     return inside.float()
 
 
@@ -71,15 +72,17 @@ def soft_modulation(hand_position: torch.Tensor, orientation: torch.Tensor,
                     outside: float = -2.0) -> torch.Tensor:
     """Return x_m (B, h, w): the bank's expectation under the hand distributions.
 
-    ``hand_position`` is p_h (B, h, w), summing to 1 over the cells; ``orientation`` is p_o
-    (B, K), summing to 1 over the K orientations. Differentiable in both.
+    ``hand_position`` is p_h (B, h, w), summing to 1 over the cells; ``orientation`` is
+    p_o(k | c) (B, K, h, w), summing to 1 over the K orientations at each cell. Differentiable in
+    both.
     """
     b, h, w = hand_position.shape
     kernels = beam_kernels(h, w, orientation.shape[1], beam_width_deg).to(hand_position)
-    kernel = torch.einsum('bk,kyx->byx', orientation, kernels)
     size = (3 * h - 2, 3 * w - 2)  # full linear convolution, no circular wrap
-    product = torch.fft.rfft2(hand_position, s=size) * torch.fft.rfft2(kernel, s=size)
-    inside_probability = torch.fft.irfft2(product, s=size)[:, h - 1:2 * h - 1, w - 1:2 * w - 1]
+    product = torch.fft.rfft2(hand_position[:, None] * orientation, s=size) * torch.fft.rfft2(
+        kernels, s=size)
+    full = torch.fft.irfft2(product.sum(1), s=size)
+    inside_probability = full[:, h - 1:2 * h - 1, w - 1:2 * w - 1]
     return outside + (inside - outside) * inside_probability
 
 

@@ -22,7 +22,8 @@ is 4 px and cell (row i, col j) is centred on pixel (4 j + 21, 4 i + 21) (contin
 of :mod:`pointing_teach.vision.scenes`).
 
 Shapes: images (B, 3, H, W) float in [0, 1]; x_f (B, C, h, w); x_o, x_hp (B, h, w);
-x_ho (B, K, h, w); K orientations.
+x_ho (B, K, h, w), K orientations; p_h = softmax(x_hp) over cells, p_o(k | c) = softmax(x_ho)
+over orientations at each cell, and the hand's orientation p_o (B, K) = sum_c p_h(c) p_o(. | c).
 """
 
 import math
@@ -137,26 +138,26 @@ class PointingNet(nn.Module):
     def teach(self, images: torch.Tensor) -> Dict[str, torch.Tensor]:
         """Localize the pointed-at object in exemplars (B, 3, H, W).
 
-        Returns x_f, x_o, x_m, x_o* (attention), p_h, p_o (B, K), hand_xy (B, 2), target_xy
-        (B, 2) in pixels and the feature f (B, C).
+        Returns x_f, x_o, x_m, x_o* (attention), p_h, p_o (B, K), p_o_cells (B, K, h, w),
+        hand_xy (B, 2), target_xy (B, 2) in pixels and the feature f (B, C).
         """
         x_f = self.backbone(images)
         gain = self.config.logit_gain
         x_o = gain * self.objectness(x_f)[:, 0]
         p_h = spatial_softmax(gain * self.hand_position(x_f)[:, 0])
-        # The orientation is read where the hand is: attention-pool x_ho with p_h (as Eq. 4).
-        orientation_logits = torch.einsum('bkyx,byx->bk', gain * self.hand_orientation(x_f), p_h)
-        p_o = F.softmax(orientation_logits, dim=1)
+        # An orientation distribution at every cell; the hand's is its p_h-weighted mean.
+        p_o_cells = F.softmax(gain * self.hand_orientation(x_f), dim=1)
+        p_o = torch.einsum('bkyx,byx->bk', p_o_cells, p_h)
         if self.config.modulation:
-            x_m = soft_modulation(p_h, p_o, self.config.beam_width_deg,
+            x_m = soft_modulation(p_h, p_o_cells, self.config.beam_width_deg,
                                   self.config.beam_inside, self.config.beam_outside)
         else:
             x_m = torch.zeros_like(x_o)
         attention = spatial_softmax(x_o + x_m)
         feature = torch.einsum('bcyx,byx->bc', x_f, attention)
         return {'x_f': x_f, 'x_o': x_o, 'x_m': x_m, 'attention': attention, 'p_h': p_h,
-                'p_o': p_o, 'hand_xy': soft_argmax(p_h), 'target_xy': soft_argmax(attention),
-                'feature': feature}
+                'p_o': p_o, 'p_o_cells': p_o_cells, 'hand_xy': soft_argmax(p_h),
+                'target_xy': soft_argmax(attention), 'feature': feature}
 
     def find(self, images: torch.Tensor, feature: torch.Tensor) -> Dict[str, torch.Tensor]:
         """Localize the object of ``feature`` (B, C) in search images (B, 3, H, W).

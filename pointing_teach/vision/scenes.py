@@ -235,8 +235,10 @@ class SceneGenerator:
         target = np.array(box_centre(target_box))
         for _ in range(c.attempts):
             angle = float(rng.uniform(-180, 180))
-            rgba, tip = rotated_hand_with_tip(hand, angle, size)
             tip_xy = target - unit(angle) * rng.uniform(*c.hand_distance_px)
+            if not (0 <= tip_xy[0] <= w and 0 <= tip_xy[1] <= h):
+                continue  # cheap rejection before rotating the sprite
+            rgba, tip = rotated_hand_with_tip(hand, angle, size)
             centre = tip_xy - tip + np.array(rgba.shape[1::-1]) / 2
             ys, xs = np.nonzero(rgba[:, :, 3] > 0)
             origin = np.round(centre - np.array(rgba.shape[1::-1]) / 2)

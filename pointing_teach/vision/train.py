@@ -44,7 +44,7 @@ from pointing_teach.vision.data import (Batch, collate, font_generator, is_prese
                                         VALIDATION_SEED)
 from pointing_teach.vision.figures import plot_curves
 from pointing_teach.vision.metrics import hits
-from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.model import build_model, CELL_OFFSET, ModelConfig, STRIDE
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
 
@@ -61,7 +61,7 @@ BASELINES = {
 class TrainConfig:
     """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
 
-    steps: int = 4000
+    steps: int = 3600
     batch_size: int = 16
     lr: float = 1e-3
     final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
@@ -70,18 +70,19 @@ class TrainConfig:
     clip_grad_norm: float = 1.0  # guards Adam's moments against rare spikes
     absent_every: int = 4  # every 4th search scene lacks the target (presence training)
     presence_weight: float = 0.05
+    pointing_weight: float = 1.0  # direction + hand losses (see pointing_losses)
     seed: int = 1
     checkpoint_every: int = 250
     log_every: int = 50
     threads: int = 2
-    # Curriculum over the exemplar's distractors: (before step, (min, max)) phases, then the
-    # scene's own range. Alone with the hand, the target teaches x_o objectness quickly;
-    # only then does the beam have peaks to choose between.
-    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((1000, (0, 0)), (2000, (1, 1)))
+    # Curriculum: (before step, exemplar distractors (min, max)) phases, then the scene's own
+    # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps;
+    # with 1-3 distractors from the start x_o* stayed uniform for hundreds of steps.
+    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((500, (0, 0)), (1000, (1, 1)))
 
 
 def phase_generators(generator: SceneGenerator,
-                     config: TrainConfig) -> List[Tuple[int, SceneGenerator]]:
+                     config: TrainConfig) -> List[Tuple[int, SceneGenerator, bool]]:
     """Return [(before step, generator)] for the curriculum, ending with ``generator`` itself."""
     phases = [(end, SceneGenerator(generator.objects, generator.hands, dataclasses.replace(
         generator.config, distractors=distractors))) for end, distractors in config.curriculum]
@@ -97,12 +98,52 @@ def learning_rate(config: TrainConfig, step: int) -> float:
     return config.lr * (low + (1 - low) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
 
 
+def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int,
+              beam_width_deg: float) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return (hits (B, K, h, w), valid (B, h, w)): is the target inside each cell's beam k.
+
+    ``valid`` drops the cells within 8 px of the target, whose direction is undefined.
+    """
+    h, w = shape
+    xs = torch.arange(w, dtype=torch.float32) * STRIDE + CELL_OFFSET
+    ys = torch.arange(h, dtype=torch.float32) * STRIDE + CELL_OFFSET
+    dx = target_xy[:, 0, None, None] - xs[None, None, :]
+    dy = target_xy[:, 1, None, None] - ys[None, :, None]
+    direction = torch.atan2(dy, dx)
+    centres = torch.arange(orientations, dtype=torch.float32) * (2 * math.pi / orientations)
+    difference = torch.remainder(direction[:, None] - centres[None, :, None, None] + math.pi,
+                                 2 * math.pi) - math.pi
+    hits = (difference.abs() <= math.radians(beam_width_deg) / 2).float()
+    return hits, torch.hypot(dx, dy) >= 2 * STRIDE
+
+
+def pointing_losses(taught: Dict[str, torch.Tensor], target_xy: torch.Tensor,
+                    config: ModelConfig) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return (direction loss, hand loss), both derived from the target location only.
+
+    Direction: at every cell, -log P(the target lies in the cell's beam) under p_o(k | c),
+    averaged over the cells; only the hand's cells can see where the target is, so only they
+    learn a confident answer. Hand: the same per-cell loss (held fixed) averaged under p_h, so
+    p_h moves to the cells that know the direction - the hand - without a hand label.
+    """
+    p_o_cells = taught['p_o_cells']
+    hits, valid = beam_hits(target_xy, p_o_cells.shape[-2:], config.orientations,
+                            config.beam_width_deg)
+    per_cell = -torch.log((p_o_cells * hits).sum(1) + 1e-4) * valid
+    direction = per_cell.sum((1, 2)) / valid.sum((1, 2)).clamp(min=1)
+    hand = (taught['p_h'] * per_cell.detach()).sum((1, 2))
+    return direction.mean(), hand.mean()
+
+
 def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig) -> Dict[str, object]:
     """Return the loss terms and predictions of one batch (any head)."""
     side = float(batch.exemplar.shape[-1])
     taught = model.teach(batch.exemplar)
     out = {'teach_xy': taught['target_xy'],
            'loss': F.mse_loss(taught['target_xy'] / side, batch.target_xy / side)}
+    if 'p_o_cells' in taught and config.pointing_weight > 0:
+        direction, hand = pointing_losses(taught, batch.target_xy, model.config)
+        out['loss'] = out['loss'] + config.pointing_weight * (direction + hand)
     if 'feature' in taught:
         found = model.find(batch.search, taught['feature'])
         present = batch.present
@@ -258,11 +299,14 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--threads', type=int, default=defaults.threads)
     parser.add_argument('--width', type=float, default=SHIPPED_MODEL.width)
     parser.add_argument('--beam-outside', type=float, default=SHIPPED_MODEL.beam_outside)
+    parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
+                        default=[end for end, _ in defaults.curriculum],
+                        help='steps with no / one exemplar distractor (default %(default)s)')
     parser.add_argument('--resume', action='store_true', help='continue from --out/checkpoint.pt')
     parser.add_argument('--ship', action='store_true',
                         help='also write the weights to the package (%s)' % SHIPPED)
-    parser.add_argument('--baselines', action='store_true',
-                        help='train the FC, Conv and no-modulation baselines into --out/<name>')
+    parser.add_argument('--baselines', nargs='*', choices=sorted(BASELINES),
+                        help='train these baselines (none named: all) into --out/<name>')
     return parser.parse_args(argv)
 
 
@@ -296,11 +340,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                          'must be positive\n')
         return 1
     scene = SceneConfig()
+    curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
     train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-                               seed=args.seed, threads=args.threads)
+                               seed=args.seed, threads=args.threads, curriculum=curriculum)
     model_config = dataclasses.replace(SHIPPED_MODEL, width=args.width,
                                        beam_outside=args.beam_outside)
-    runs = BASELINES.items() if args.baselines else [('', model_config)]
+    if args.baselines is None:
+        runs = [('', model_config)]
+    else:
+        runs = [(n, BASELINES[n]) for n in args.baselines or sorted(BASELINES)]
     try:
         generator = font_generator('train', scene)
         for name, config in runs:
@@ -309,7 +357,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
             finish(result, config, train_config, scene, generator, out_dir,
-                   args.ship and not args.baselines)
+                   args.ship and args.baselines is None)
     except (AssetError, ValueError, OSError) as error:
         sys.stderr.write('train: error: %s\n' % error)
         return 1
