@@ -32,6 +32,7 @@ sum is K convolutions of p_h p_o(k | .) with kernel_k, computed with FFTs: a 640
 """
 
 import math
+from typing import Optional
 
 import numpy as np
 import torch
@@ -67,20 +68,30 @@ def beam_bank(h: int, w: int, orientations: int = 24, beam_width_deg: float = 30
     return maps
 
 
+def kernel_spectrum(h: int, w: int, orientations: int, beam_width_deg: float) -> torch.Tensor:
+    """Return the rfft2 (K, 3h-2, 3w-2 -> half spectrum) of the beam kernels of an h x w map.
+
+    It depends only on the map size and the beam geometry, so callers may keep it.
+    """
+    size = (3 * h - 2, 3 * w - 2)  # full linear convolution, no circular wrap
+    return torch.fft.rfft2(beam_kernels(h, w, orientations, beam_width_deg), s=size)
+
+
 def soft_modulation(hand_position: torch.Tensor, orientation: torch.Tensor,
-                    beam_width_deg: float = 30.0, inside: float = 0.0,
-                    outside: float = -2.0) -> torch.Tensor:
+                    beam_width_deg: float = 30.0, inside: float = 0.0, outside: float = -2.0,
+                    spectrum: Optional[torch.Tensor] = None) -> torch.Tensor:
     """Return x_m (B, h, w): the bank's expectation under the hand distributions.
 
     ``hand_position`` is p_h (B, h, w), summing to 1 over the cells; ``orientation`` is
-    p_o(k | c) (B, K, h, w), summing to 1 over the K orientations at each cell. Differentiable in
-    both.
+    p_o(k | c) (B, K, h, w), summing to 1 over the K orientations at each cell. Differentiable
+    in both. ``spectrum`` is :func:`kernel_spectrum` for this size, computed here if None.
     """
     b, h, w = hand_position.shape
-    kernels = beam_kernels(h, w, orientation.shape[1], beam_width_deg).to(hand_position)
-    size = (3 * h - 2, 3 * w - 2)  # full linear convolution, no circular wrap
-    product = torch.fft.rfft2(hand_position[:, None] * orientation, s=size) * torch.fft.rfft2(
-        kernels, s=size)
+    if spectrum is None:
+        spectrum = kernel_spectrum(h, w, orientation.shape[1], beam_width_deg)
+    size = (3 * h - 2, 3 * w - 2)
+    product = torch.fft.rfft2(hand_position[:, None] * orientation, s=size) * spectrum.to(
+        hand_position.device)
     full = torch.fft.irfft2(product.sum(1), s=size)
     inside_probability = full[:, h - 1:2 * h - 1, w - 1:2 * w - 1]
     return outside + (inside - outside) * inside_probability

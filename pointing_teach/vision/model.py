@@ -34,7 +34,7 @@ import torch
 from torch import nn
 import torch.nn.functional as F
 
-from pointing_teach.vision.beams import soft_modulation
+from pointing_teach.vision.beams import kernel_spectrum, soft_modulation
 
 BASE_CHANNELS = (16, 32, 64, 64, 128, 256, 512, 1024)
 POOL_AFTER = (2, 4)  # max-pool after the 3rd and the 5th convolution
@@ -129,6 +129,17 @@ class PointingNet(nn.Module):
         self.hand_orientation = nn.Conv2d(channels[-1], config.orientations, 1)
         # Beyond the paper: "is the object here" = sigmoid(scale * (max cosine - bias)).
         self.presence = nn.Parameter(torch.tensor([10.0, 0.5]))
+        # Beam-kernel spectra by map size: pure functions of the size, computed once each
+        # (a dict write of a finished tensor is atomic, so concurrent callers stay safe).
+        self.spectra: Dict[Tuple[int, int], torch.Tensor] = {}
+
+    def beam_spectrum(self, h: int, w: int) -> torch.Tensor:
+        """Return the cached :func:`kernel_spectrum` of an h x w map."""
+        spectrum = self.spectra.get((h, w))
+        if spectrum is None:
+            spectrum = kernel_spectrum(h, w, self.config.orientations, self.config.beam_width_deg)
+            self.spectra[(h, w)] = spectrum
+        return spectrum
 
     @property
     def feature_dim(self) -> int:
@@ -150,7 +161,8 @@ class PointingNet(nn.Module):
         p_o = torch.einsum('bkyx,byx->bk', p_o_cells, p_h)
         if self.config.modulation:
             x_m = soft_modulation(p_h, p_o_cells, self.config.beam_width_deg,
-                                  self.config.beam_inside, self.config.beam_outside)
+                                  self.config.beam_inside, self.config.beam_outside,
+                                  self.beam_spectrum(*p_h.shape[-2:]))
         else:
             x_m = torch.zeros_like(x_o)
         attention = spatial_softmax(x_o + x_m)
