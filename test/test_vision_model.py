@@ -159,3 +159,13 @@ def test_modulation_can_be_switched_off() -> None:
     net = build_model(dataclasses.replace(TINY, modulation=False)).eval()
     with torch.inference_mode():
         assert np.all(net.teach(torch.rand(1, 3, 60, 60))['x_m'].numpy() == 0)
+
+
+def test_beam_spectra_cached_in_inference_mode_still_train() -> None:
+    net = build_model(TINY)
+    with torch.inference_mode():
+        first = net.teach(torch.rand(1, 3, 60, 60))['x_m']
+    assert list(net.spectra) == [(feature_size(60), feature_size(60))]
+    out = net.teach(torch.rand(1, 3, 60, 60))
+    out['target_xy'].sum().backward()  # would fail on an inference-mode spectrum
+    assert first.shape == out['x_m'].shape

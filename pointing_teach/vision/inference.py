@@ -21,8 +21,9 @@ is fine); pixels use the continuous convention of :mod:`pointing_teach.vision.sc
 feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see :meth:`cell_centres`.
 
 Objects must appear at the training scale (``PointingModel.scene.object_size_px``).
-A :class:`PointingModel` holds no mutable state: concurrent ``teach``/``find`` calls from
-several threads are safe.
+A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
+image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
+are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
 """
 
 from dataclasses import dataclass

@@ -137,7 +137,11 @@ class PointingNet(nn.Module):
         """Return the cached :func:`kernel_spectrum` of an h x w map."""
         spectrum = self.spectra.get((h, w))
         if spectrum is None:
-            spectrum = kernel_spectrum(h, w, self.config.orientations, self.config.beam_width_deg)
+            # A normal tensor even when first asked for under inference_mode: training may
+            # reuse it, and autograd cannot save inference tensors.
+            with torch.inference_mode(False):
+                spectrum = kernel_spectrum(h, w, self.config.orientations,
+                                           self.config.beam_width_deg)
             self.spectra[(h, w)] = spectrum
         return spectrum
 
