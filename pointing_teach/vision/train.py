@@ -61,7 +61,7 @@ BASELINES = {
 class TrainConfig:
     """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
 
-    steps: int = 2000
+    steps: int = 1000
     batch_size: int = 16
     lr: float = 1e-3
     final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
@@ -79,8 +79,9 @@ class TrainConfig:
     # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps.
     # The shipped default never leaves the first phase: within the CPU budget every run that
     # went on to distractors (e.g. --curriculum 500 1000 --steps 3600) lost the target to the
-    # midpoint of the objects, the hand maps never having learned (docs/vision.md).
-    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((2000, (0, 0)), (2000, (1, 1)))
+    # midpoint of the objects, the hand maps never having learned, and longer single-object
+    # runs degraded after ~1000 steps (docs/vision.md).
+    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((1000, (0, 0)), (1000, (1, 1)))
 
 
 def phase_generators(generator: SceneGenerator,
