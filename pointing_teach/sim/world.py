@@ -450,4 +450,6 @@ class SimWorld:
                 'tool_pose': list(self._tool),
                 'objects': [dataclasses.asdict(o) for o in self.objects()],
                 'board_shown': self._board_shown,
+                'last_grasp': (dataclasses.asdict(self._last_grasp)
+                               if self._last_grasp else None),
             }
