@@ -223,7 +223,7 @@ class Demo:
         result.picked_right = response.success and result.picked == result.target
         if not result.picked_right:
             result.note = response.message if not response.success else (
-                'picked %s instead' % (result.picked or 'nothing'))
+                'picked %s instead' % short_name(result.picked or 'nothing'))
         return result
 
 
