@@ -31,7 +31,7 @@ any sample is regenerated identically on any machine without generating the ones
 
 import math
 from dataclasses import dataclass
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -210,7 +210,7 @@ class SceneGenerator:
         return chosen
 
     def free_centre(self, rng: np.random.Generator, shape: Tuple[int, int], taken: List[Box],
-                    allowed=lambda centre: True) -> Optional[Box]:
+                    allowed: Callable[[Point], bool] = lambda centre: True) -> Optional[Box]:
         """Return a box for a sprite of ``shape`` clear of ``taken``, or None after many tries."""
         c = self.config
         w, h = c.image_size
@@ -222,7 +222,7 @@ class SceneGenerator:
                 return box
         return None
 
-    def place_hand(self, rng: np.random.Generator, target_box: Box):
+    def place_hand(self, rng: np.random.Generator, target_box: Box) -> Optional[Tuple]:
         """Return (rgba, centre, box, fingertip, angle) of a hand pointing at the target, or None.
 
         The fingertip lies ``hand_distance_px`` from the target centre, back along the pointing
@@ -249,7 +249,7 @@ class SceneGenerator:
                 return rgba, (float(centre[0]), float(centre[1])), box, tip_xy, angle
         return None
 
-    def off_cone(self, tip_xy: np.ndarray, angle: float):
+    def off_cone(self, tip_xy: np.ndarray, angle: float) -> Callable[[Point], bool]:
         """Return a test: whether a centre lies outside the cone around the pointing ray."""
         cosine = math.cos(math.radians(self.config.cone_half_angle_deg))
         ray = unit(angle)
@@ -259,7 +259,7 @@ class SceneGenerator:
             return float(offset @ ray) < cosine * float(np.linalg.norm(offset))
         return allowed
 
-    def exemplar(self, rng: np.random.Generator):
+    def exemplar(self, rng: np.random.Generator) -> Optional[Tuple]:
         """Draw an exemplar; return (image, target index, box, fingertip, angle) or None."""
         c = self.config
         image = backdrop(rng, c.image_size)
@@ -281,7 +281,8 @@ class SceneGenerator:
         paste_sprite(image, hand_rgba, hand_centre)
         return image, target_index, target_box, tip_xy, angle
 
-    def search(self, rng: np.random.Generator, target_index: int, present: bool):
+    def search(self, rng: np.random.Generator, target_index: int,
+               present: bool) -> Optional[Tuple[np.ndarray, Optional[Box]]]:
         """Draw a search scene; return (image, target box or None) or None if it did not fit."""
         c = self.config
         image = backdrop(rng, c.image_size)
