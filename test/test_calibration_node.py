@@ -41,6 +41,7 @@ class Rig:
         self.camera = self.client.create_publisher(Image, 'image_raw', 1)
         self.pixels = self.client.create_publisher(PointStamped, 'object_pixel', 10)
         self.positions = []
+        self._requests = 0
         self.client.create_subscription(PointStamped, 'object_position', self.positions.append,
                                         10)
         executor.add_node(self.node)
@@ -60,16 +61,26 @@ class Rig:
         return self._call(self.client, 'calibrate')
 
     def convert(self, u: float, v: float, wait: float = 5.0):
-        """Publish an object pixel; return the object_position it became (None if none)."""
-        count = len(self.positions)
+        """Publish an object pixel; return the object_position it became (None if none).
+
+        The pixel is republished until an answer comes, so each request carries its own stamp
+        (nanosec) and only the answer with that stamp counts: a late answer to an earlier
+        request must not be taken for this one's.
+        """
+        self._requests += 1
         msg = PointStamped()
         msg.header.stamp.sec = 42
+        msg.header.stamp.nanosec = self._requests
         msg.header.frame_id = 'camera_optical'
         msg.point.x, msg.point.y = u, v
+
+        def answered():
+            return [p for p in self.positions if p.header.stamp.nanosec == self._requests]
+
         for _ in range(int(wait / 0.2)):
             self.pixels.publish(msg)
-            if self.spin_until(lambda: len(self.positions) > count, timeout=0.2):
-                return self.positions[-1]
+            if self.spin_until(lambda: bool(answered()), timeout=0.2):
+                return answered()[0]
         return None
 
 
