@@ -38,6 +38,8 @@ class FrameSource:
     """A stream of BGR frames."""
 
     description = 'source'
+    # A live source (a device) has no end: no frame means a fault to recover from.
+    live = False
 
     def read(self) -> Optional[np.ndarray]:
         """Return the next frame (H, W, 3) uint8 BGR, or None at the end of the stream."""
@@ -46,6 +48,10 @@ class FrameSource:
     def rewind(self) -> None:
         """Start the stream again from its first frame (finite sources)."""
 
+    def reopen(self) -> bool:
+        """Try once to open a live source again; return whether it is open."""
+        return False
+
     def close(self) -> None:
         """Release the underlying device or file."""
 
@@ -53,10 +59,12 @@ class FrameSource:
 class CaptureSource(FrameSource):
     """A V4L2 device or a video file, read through cv2.VideoCapture."""
 
-    def __init__(self, capture: cv2.VideoCapture, description: str, is_device: bool):
+    def __init__(self, capture: cv2.VideoCapture, target, description: str, is_device: bool):
         self._capture = capture
+        self._target = target
         self.description = description
         self._is_device = is_device
+        self.live = is_device
 
     def read(self) -> Optional[np.ndarray]:
         """Return the next frame, or None at the end of a file or when a device stops."""
@@ -71,6 +79,14 @@ class CaptureSource(FrameSource):
         """Seek a video file back to its first frame; a device has no start to go back to."""
         if not self._is_device:
             self._capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
+
+    def reopen(self) -> bool:
+        """Release a device and open it once more (an unplugged V4L2 device fails at once)."""
+        if not self._is_device:
+            return False
+        self._capture.release()
+        self._capture = cv2.VideoCapture(self._target)
+        return self._capture.isOpened()
 
     def close(self) -> None:
         """Release the capture."""
@@ -157,7 +173,7 @@ def _open_capture(target, description: str, is_device: bool, retry_s: float) -> 
     while True:
         capture = cv2.VideoCapture(target)
         if capture.isOpened():
-            return CaptureSource(capture, description, is_device)
+            return CaptureSource(capture, target, description, is_device)
         capture.release()
         if time.monotonic() >= deadline:
             break

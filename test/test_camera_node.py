@@ -21,6 +21,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
+from pointing_teach.capture import FrameSource
+from pointing_teach.nodes import camera_node
 from pointing_teach.nodes.camera_node import CameraNode
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import StartupError
@@ -88,14 +90,50 @@ def test_folder_in_rgb8_with_resize(tmp_path, ros_context, executor, spin_until)
     np.testing.assert_array_equal(image_to_array(msg), expected)
 
 
-def test_without_loop_the_node_stops_at_the_end(tmp_path, ros_context, executor, spin_until):
+@pytest.mark.parametrize('shutdown_at_end', [False, True])
+def test_without_loop_the_node_stops_at_the_end(tmp_path, ros_context, executor, spin_until,
+                                                shutdown_at_end):
     cv2.imwrite(str(tmp_path / 'only.png'), _frames(1)[0])
     received = _receiver(ros_context, executor)
-    camera = _camera(ros_context, executor, source=str(tmp_path), fps=50.0, loop=False)
+    overrides = [Parameter('source', value=str(tmp_path)), Parameter('fps', value=50.0),
+                 Parameter('loop', value=False)]
+    camera = CameraNode(shutdown_at_end=shutdown_at_end, context=ros_context,
+                        parameter_overrides=overrides)
+    executor.add_node(camera)
     assert spin_until(lambda: camera.finished, timeout=15.0)
     assert camera.frames_published == 1
-    assert not ros_context.ok()
+    # Alone, the executable ends; in the cell, the other nodes go on.
+    assert ros_context.ok() is not shutdown_at_end
     assert len(received) <= 1
+
+
+class FlakyDevice(FrameSource):
+    """A device that delivers one frame, then none until it has been reopened twice."""
+
+    description = 'device 9'
+    live = True
+
+    def __init__(self, frame):
+        self.frame, self.reads, self.reopens = frame, 0, 0
+
+    def read(self):
+        self.reads += 1
+        return self.frame if self.reads == 1 or self.reopens >= 2 else None
+
+    def reopen(self):
+        self.reopens += 1
+        return self.reopens >= 2
+
+
+def test_a_device_that_stops_is_reopened_and_publishing_resumes(
+        monkeypatch, ros_context, executor, spin_until):
+    device = FlakyDevice(_frames(1)[0])
+    monkeypatch.setattr(camera_node, 'open_source', lambda *args, **kwargs: device)
+    received = _receiver(ros_context, executor)
+    camera = _camera(ros_context, executor, source='9', fps=50.0, loop=False)
+    assert spin_until(lambda: len(received) >= 3, timeout=15.0)
+    assert device.reopens == 2
+    assert not camera.finished and ros_context.ok()
 
 
 @pytest.mark.parametrize('parameters,message', [

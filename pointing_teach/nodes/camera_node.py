@@ -14,6 +14,7 @@
 
 """The ``camera`` node: frames from a device, video, folder, image or test pattern on image_raw."""
 
+import time
 from typing import List, Optional
 
 import cv2
@@ -30,13 +31,21 @@ from pointing_teach.nodes.runtime import run_node, StartupError
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 ENCODINGS = ('bgr8', 'rgb8')
+REOPEN_PERIOD_S = 1.0
 
 
 class CameraNode(Node):
     """Publish frames of one source on ``image_raw``, stamped at capture."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, shutdown_at_end: bool = False, **kwargs) -> None:
+        """Open the source named by the parameters; ``shutdown_at_end`` is for the executable.
+
+        At the end of a finite source without ``loop`` the node stops publishing; run on its
+        own (``shutdown_at_end``) it also ends the process, while in the cell it leaves the
+        other nodes running.
+        """
         super().__init__('camera', **kwargs)
+        self._shutdown_at_end = shutdown_at_end
         fixed = {'read_only': True}
         self.declare_parameter('source', 'synthetic', ParameterDescriptor(
             description="A device index ('0'), a device path (/dev/video0), a video file, a "
@@ -52,7 +61,7 @@ class CameraNode(Node):
             description='frame_id of the published images'))
         self.declare_parameter('loop', True, ParameterDescriptor(
             description='At the end of a video, folder or image: start again (true) or stop '
-                        'the node (false)'))
+                        'publishing (false; run alone, the node then exits)'))
         self.declare_parameter('encoding', 'bgr8', ParameterDescriptor(
             description='Published encoding: bgr8 or rgb8', **fixed))
         self.declare_parameter('reliability', 'reliable', ParameterDescriptor(
@@ -90,6 +99,8 @@ class CameraNode(Node):
         self._timer = self.create_timer(1.0 / fps, self._publish_frame)
         self.frames_published = 0
         self.finished = False
+        self._lost_since: Optional[float] = None
+        self._next_reopen = 0.0
         self.get_logger().info('publishing %s on %s at %.1f Hz' % (
             self._source.description, self._publisher.topic_name, fps))
 
@@ -104,6 +115,9 @@ class CameraNode(Node):
 
     def _publish_frame(self) -> None:
         frame = self._source.read()
+        if frame is None and self._source.live:
+            self._recover()
+            return
         if frame is None and self.get_parameter('loop').value:
             self._source.rewind()
             frame = self._source.read()
@@ -111,8 +125,13 @@ class CameraNode(Node):
             self._timer.cancel()
             self.finished = True
             self.get_logger().info('end of %s: stopping' % self._source.description)
-            self.context.try_shutdown()
+            if self._shutdown_at_end:
+                self.context.try_shutdown()
             return
+        if self._lost_since is not None:
+            self.get_logger().info('%s delivers frames again after %.1f s' % (
+                self._source.description, time.monotonic() - self._lost_since))
+            self._lost_since = None
         stamp = self.get_clock().now().to_msg()
         frame = resize(frame, *self._size)
         if self._encoding == 'rgb8':
@@ -123,6 +142,18 @@ class CameraNode(Node):
         self._publisher.publish(msg)
         self.frames_published += 1
 
+    def _recover(self) -> None:
+        """Say that the device stopped delivering, and try to reopen it once a second."""
+        now = time.monotonic()
+        if self._lost_since is None:
+            self._lost_since = now
+        self.get_logger().warning(
+            '%s stopped delivering frames: reopening it (check the cable and that no other '
+            'program took it)' % self._source.description, throttle_duration_sec=5.0)
+        if now >= self._next_reopen:
+            self._next_reopen = now + REOPEN_PERIOD_S
+            self._source.reopen()
+
     def destroy_node(self) -> None:
         """Release the source with the node."""
         self._source.close()
@@ -131,4 +162,4 @@ class CameraNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the camera node."""
-    return run_node(CameraNode, args)
+    return run_node(lambda: CameraNode(shutdown_at_end=True), args)
