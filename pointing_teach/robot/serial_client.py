@@ -113,6 +113,10 @@ class SerialClient:
         command = protocol.COMMANDS[name]
         data = command.request_frame(*values).encode()
         with self._lock:
+            # A retried queued write whose first reply was lost runs twice on the arm. Every
+            # queued command this driver sends is absolute (a PTP target, a cup state, home,
+            # a wait), so the repeat changes nothing but time, and the index returned last
+            # is the later copy's, so waiting for it waits for both.
             for attempt in range(1 + self.retries):
                 frame = self._exchange(data, command)
                 if frame is not None:
