@@ -21,10 +21,10 @@ import pytest
 import torch
 
 from pointing_teach.vision.beams import beam_bank, beam_kernels, soft_modulation
-from pointing_teach.vision.model import (build_model, feature_size, ModelConfig, soft_argmax,
-                                         spatial_softmax)
+from pointing_teach.vision.model import (build_model, feature_size, ModelConfig,
+                                         peak_soft_argmax, soft_argmax, spatial_softmax)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.weights_io import load_weights, save_weights, WeightsError
+from pointing_teach.vision.weights_io import FORMAT, load_weights, save_weights, WeightsError
 
 TINY = ModelConfig(width=0.0625, min_channels=4)
 
@@ -92,6 +92,17 @@ def test_soft_argmax_of_known_maps() -> None:
     assert xy[1].tolist() == [25.0, 25.0]
 
 
+def test_peak_soft_argmax_lands_on_the_stronger_of_two_objects() -> None:
+    weights = torch.zeros(1, 30, 30)
+    weights[0, 5, 5] = 0.3  # a weaker object
+    weights[0, 20, 20], weights[0, 20, 21] = 0.5, 0.2  # the stronger one, spread over 2 cells
+    # The global soft-argmax lands between the two, on neither.
+    assert soft_argmax(weights)[0].tolist() == pytest.approx([83.8, 83.0], abs=1e-4)
+    # Around the peak only: (20, 20) and (20, 21) weighted 5:2, the other object ignored.
+    assert peak_soft_argmax(weights)[0].tolist() == pytest.approx(
+        [4 * (20 + 2 / 7) + 21.0, 4 * 20 + 21.0], abs=1e-4)
+
+
 def test_native_size_gives_the_papers_30_by_30_map() -> None:
     assert feature_size(158) == 30
     assert feature_size(42) == 1
@@ -144,10 +155,14 @@ def test_mismatched_or_foreign_weights_are_refused(tmp_path) -> None:
     with pytest.raises(WeightsError, match='width=0.0625 \\(expected 0.125\\)'):
         load_weights(path, expected=dataclasses.replace(TINY, width=0.125))
     foreign = tmp_path / 'foreign.pt'
-    torch.save({'format': 1, 'model': TINY.to_dict(), 'state_dict': {'x': torch.zeros(1)},
+    torch.save({'format': FORMAT, 'model': TINY.to_dict(), 'state_dict': {'x': torch.zeros(1)},
                 'scene': {}, 'threshold': 0.5, 'metrics': {}}, str(foreign))
     with pytest.raises(WeightsError, match='does not fit'):
         load_weights(str(foreign))
+    older = tmp_path / 'older.pt'
+    torch.save({'format': FORMAT - 1, 'model': TINY.to_dict()}, str(older))
+    with pytest.raises(WeightsError, match='has format %d.*train it again' % (FORMAT - 1)):
+        load_weights(str(older))
     (tmp_path / 'junk.pt').write_bytes(b'not a torch file')
     with pytest.raises(WeightsError, match='not a weights file'):
         load_weights(str(tmp_path / 'junk.pt'))
@@ -169,3 +184,19 @@ def test_beam_spectra_cached_in_inference_mode_still_train() -> None:
     out = net.teach(torch.rand(1, 3, 60, 60))
     out['target_xy'].sum().backward()  # would fail on an inference-mode spectrum
     assert first.shape == out['x_m'].shape
+
+
+def test_vector_orientation_head_turns_a_direction_into_the_beam_logits() -> None:
+    net = build_model(dataclasses.replace(TINY, logit_gain=4.0)).eval()
+    assert net.hand_orientation.out_channels == 2
+    with torch.no_grad():
+        net.hand_orientation.weight.zero_()
+        net.hand_orientation.bias.copy_(torch.tensor([0.0, 2.0]))  # (cos, sin) of 90 deg
+        p_o = net.teach(torch.rand(1, 3, 60, 60))['p_o_cells']
+    assert p_o.shape[1] == 24
+    assert (p_o[0].argmax(0) == 6).all()  # orientation 6 = 90 degrees, down
+    assert torch.allclose(p_o[0, 5], p_o[0, 7])  # symmetric around it
+    free = build_model(dataclasses.replace(TINY, orientation_head='free'))
+    assert free.hand_orientation.out_channels == 24
+    with pytest.raises(ValueError, match='orientation_head must be one of'):
+        build_model(dataclasses.replace(TINY, orientation_head='polar'))

@@ -145,9 +145,12 @@ def test_exemplar_geometry_follows_the_paper() -> None:
         ray, offset = unit(pair.pointing_deg), target - tip
         off_ray = abs(ray[0] * offset[1] - ray[1] * offset[0])
         assert off_ray < 1.5
-        for key in ('target_box', 'search_box'):
+        for key in ('target_box', 'search_box', 'hand_box'):
             x0, y0, x1, y1 = getattr(pair, key)
             assert 0 <= x0 < x1 <= 158 and 0 <= y0 < y1 <= 158
+        x0, y0, x1, y1 = pair.hand_box
+        # The fingertip is the hand's extreme opaque pixel: on its box, within rounding.
+        assert x0 - 1 <= tip[0] <= x1 + 1 and y0 - 1 <= tip[1] <= y1 + 1, 'tip off the hand'
 
 
 def test_absent_search_scenes_lack_the_target() -> None:
@@ -165,7 +168,7 @@ def test_distractors_stay_off_the_pointing_cone() -> None:
         drawn = generator.exemplar(rng)
         if drawn is None:
             continue
-        image, _, target_box, tip, angle = drawn
+        image, _, target_box, tip, angle, _ = drawn
         allowed = generator.off_cone(tip, angle)
         assert not allowed(box_centre(target_box))
         # Every distractor square (a pure colour) sits outside the cone.

@@ -14,6 +14,7 @@
 
 """A short training run on an easy configuration, the inference API and the command lines."""
 
+import math
 import threading
 
 import numpy as np
@@ -27,7 +28,8 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
-from pointing_teach.vision.train import (beam_hits, calibrate_threshold, pointing_losses, train,
+from pointing_teach.vision.train import (beam_hits, calibrate_threshold, image_saliency,
+                                         pointing_losses, train,
                                          TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
@@ -142,19 +144,40 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
 
 def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:
     # Target at pixel (61, 21): straight right of cell (row 0, col 0) centred on (21, 21).
-    hits, valid = beam_hits(torch.tensor([[61.0, 21.0]]), (3, 12), 24, 30.0)
+    hits, valid = beam_hits(torch.tensor([[61.0, 21.0]]), (3, 12), 24, 30.0, 32.0)
     assert hits[0, :, 0, 0].nonzero().flatten().tolist() == [0, 1, 23]
     # Cell (row 2, col 10) is centred on (61, 29): the target is straight up (-90 = 270 deg).
     assert hits[0, 18, 2, 10] == 1 and hits[0, 6, 2, 10] == 0
-    assert not valid[0, 0, 10] and valid[0, 0, 0]
+    # Cells within 32 px of the target (here (29..93, 21)) are left out; (21, 21) is 40 px away.
+    assert not valid[0, 0, 10] and not valid[0, 0, 2] and valid[0, 0, 0]
     # A perfect orientation map at every cell gives a near-zero direction loss.
     p_o = hits / hits.sum(1, keepdim=True).clamp(min=1)
     p_h = torch.zeros(1, 3, 12)
     p_h[0, 0, 0] = 1
     direction, hand = pointing_losses({'p_o_cells': p_o, 'p_h': p_h}, torch.tensor(
-        [[61.0, 21.0]]), ModelConfig())
+        [[61.0, 21.0]]), ModelConfig(), 32.0)
     assert direction < 1e-3 and hand < 1e-3
     uniform = torch.full_like(p_o, 1 / 24)
     direction, _ = pointing_losses({'p_o_cells': uniform, 'p_h': p_h}, torch.tensor(
-        [[61.0, 21.0]]), ModelConfig())
+        [[61.0, 21.0]]), ModelConfig(), 32.0)
     assert direction > 2.0
+    # p_h on the target itself explains nothing: the hand loss there is chance, not zero.
+    on_target = torch.zeros(1, 3, 12)
+    on_target[0, 0, 10] = 1
+    _, hand = pointing_losses({'p_o_cells': p_o, 'p_h': on_target}, torch.tensor(
+        [[61.0, 21.0]]), ModelConfig(), 32.0)
+    assert hand == pytest.approx(-math.log(30.0 / 360.0))
+
+
+def test_image_saliency_scores_a_sprite_above_the_backdrop() -> None:
+    # A smooth two-colour ramp with one 20 px square on it, centred on cell (row 10, col 20).
+    ramp = torch.linspace(0.2, 0.8, 158)
+    image = torch.stack([ramp[None, :].expand(158, 158), ramp[:, None].expand(158, 158),
+                         torch.full((158, 158), 0.5)])[None].clone()
+    image[0, :, 51:71, 91:111] = torch.tensor([0.9, 0.1, 0.1])[:, None, None]
+    weights = image_saliency(image, (30, 30), power=1.0)
+    assert weights.shape == (1, 30, 30)
+    assert weights[0, 25, 5] < 1.0 < weights[0, 10, 20]  # below and above the mean, 1
+    assert weights[0, 10, 20] > 4 * weights[0, 25, 5]
+    assert image_saliency(image, (30, 30), power=4.0)[0, 10, 20] == pytest.approx(
+        float(weights[0, 10, 20]) ** 4, rel=1e-4)

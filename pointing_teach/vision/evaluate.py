@@ -21,6 +21,7 @@ Accuracy: IoU >= 0.5 between the true box and a same-size box centred on the pre
 
 import argparse
 import json
+import math
 import os
 import sys
 from typing import Dict, List, Optional, Sequence
@@ -44,19 +45,46 @@ FIGURE_SAMPLES = 3
 
 def predict(net: torch.nn.Module, pairs: Sequence[ScenePair],
             batch_size: int = 50) -> Dict[str, np.ndarray]:
-    """Return teach_xy (N, 2) and, for the pointing head, find_xy (N, 2) and presence (N,)."""
+    """Return teach_xy (N, 2) and, for the pointing head, find_xy (N, 2) and presence (N,).
+
+    The points are located around the attention peak (what the nodes use); ``*_soft_xy`` are
+    the paper's global soft-argmax, reported alongside.
+    """
     parts: Dict[str, List[np.ndarray]] = {}
     with torch.inference_mode():
         for first in range(0, len(pairs), batch_size):
             batch = collate(pairs[first:first + batch_size])
             taught = net.teach(batch.exemplar)
-            out = {'teach_xy': taught['target_xy']}
+            out = {'teach_xy': taught['peak_xy'], 'teach_soft_xy': taught['target_xy']}
+            if 'hand_xy' in taught:
+                out.update(hand_xy=taught['hand_xy'], hand_deg=hand_direction_deg(taught['p_o']))
             if 'feature' in taught:
                 found = net.find(batch.search, taught['feature'])
-                out.update(find_xy=found['target_xy'], presence=found['presence'])
+                out.update(find_xy=found['peak_xy'], find_soft_xy=found['target_xy'],
+                           presence=found['presence'])
             for key, value in out.items():
                 parts.setdefault(key, []).append(value.numpy())
     return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def hand_direction_deg(p_o: torch.Tensor) -> torch.Tensor:
+    """Return (B,) circular means in degrees of orientation distributions p_o (B, K)."""
+    angles = torch.arange(p_o.shape[1], dtype=p_o.dtype) * (2 * math.pi / p_o.shape[1])
+    return torch.rad2deg(torch.atan2((p_o * angles.sin()).sum(1), (p_o * angles.cos()).sum(1)))
+
+
+def hand_scores(out: Dict[str, np.ndarray], pairs: Sequence[ScenePair]) -> Dict[str, float]:
+    """Return how often p_h lands on the hand and p_o points within half a beam of the truth.
+
+    Beyond the paper, and never used in training: it tells whether the hand maps learned the
+    hand, or whether the localizer picks an object without it.
+    """
+    boxes = np.array([p.hand_box for p in pairs])
+    x, y = out['hand_xy'][:, 0], out['hand_xy'][:, 1]
+    on_hand = (x >= boxes[:, 0]) & (x <= boxes[:, 2]) & (y >= boxes[:, 1]) & (y <= boxes[:, 3])
+    error = (out['hand_deg'] - np.array([p.pointing_deg for p in pairs]) + 180.0) % 360.0 - 180.0
+    return {'hand_located': percent(on_hand),
+            'direction_within_15deg': percent(np.abs(error) <= 15.0)}
 
 
 def percent(flags: np.ndarray) -> float:
@@ -68,14 +96,19 @@ def score(net: torch.nn.Module, present: Sequence[ScenePair], absent: Sequence[S
           threshold: float) -> Dict[str, float]:
     """Return the accuracies (%) of one network on the present (and absent) test pairs."""
     out = predict(net, present)
-    result = {'localization': percent(hits(out['teach_xy'],
-                                           np.array([p.target_box for p in present])))}
+    boxes = np.array([p.target_box for p in present])
+    result = {'localization': percent(hits(out['teach_xy'], boxes)),
+              'localization_soft': percent(hits(out['teach_soft_xy'], boxes))}
     if 'find_xy' in out:
-        located = hits(out['find_xy'], np.array([p.search_box for p in present]))
+        search_boxes = np.array([p.search_box for p in present])
+        located = hits(out['find_xy'], search_boxes)
+        result['siamese_soft'] = percent(hits(out['find_soft_xy'], search_boxes))
         found = out['presence'] >= threshold
         rejected = predict(net, absent)['presence'] < threshold
         result.update(siamese=percent(located), present=percent(found),
                       present_and_located=percent(found & located), absent=percent(rejected))
+    if 'hand_xy' in out:
+        result['hand'] = hand_scores(out, present)
     return result
 
 
@@ -135,6 +168,9 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
                'presence': {'threshold': info['threshold'], 'present': mine['present'],
                             'absent': mine['absent'],
                             'present_and_located': mine['present_and_located']},
+               'hand': mine.get('hand'),
+               'soft_argmax': {'localization': mine['localization_soft'],
+                               'siamese': mine['siamese_soft']},
                'samples': len(present), 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
                'paper': PAPER,
                'test_set': 'held-out objects and hands' if args.objects is None
@@ -166,6 +202,13 @@ def main(argv: Optional[List[str]] = None) -> int:
           '(%.2f%% found and located), absent %.2f%% rejected'
           % (presence['threshold'], presence['present'], presence['present_and_located'],
              presence['absent']))
+    print("With the paper's global soft-argmax instead of the peak: localization %.2f%%, "
+          'Siamese %.2f%%' % (results['soft_argmax']['localization'],
+                              results['soft_argmax']['siamese']))
+    if results['hand']:
+        print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
+              'within 15 deg %.2f%%' % (results['hand']['hand_located'],
+                                        results['hand']['direction_within_15deg']))
     print('%d test pairs (%s), weights sha256 %s'
           % (results['samples'], results['test_set'], results['weights_sha256']))
     if args.json:

@@ -118,8 +118,8 @@ def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair]) -> np.ndarra
             if box is not None:
                 cv2.rectangle(image, (int(box[0]), int(box[1])), (int(box[2]) - 1,
                               int(box[3]) - 1), (0, 200, 0), 1)
-        mark(exemplar, taught['target_xy'][index].numpy(), (230, 0, 0))
-        mark(search, found['target_xy'][index].numpy(), (230, 0, 0))
+        mark(exemplar, taught['peak_xy'][index].numpy(), (230, 0, 0))
+        mark(search, found['peak_xy'][index].numpy(), (230, 0, 0))
         hand = taught['hand_xy'][index].numpy()
         angle = np.radians(circular_mean_deg(taught['p_o'][index].numpy()))
         mark(exemplar, hand, (255, 220, 0))

@@ -118,7 +118,7 @@ class PointingModel:
         with torch.inference_mode():
             out = self.net.teach(to_tensor([image_rgb]))
         attention = out['attention'][0].numpy()
-        pixel = out['target_xy'][0].numpy()
+        pixel = out['peak_xy'][0].numpy()
         xs, ys = self.cell_centres(*attention.shape)
         near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
             CONFIDENCE_RADIUS_CELLS * STRIDE
@@ -141,7 +141,7 @@ class PointingModel:
                              % (self.feature_dim, feature.shape))
         with torch.inference_mode():
             out = self.net.find(to_tensor([image_rgb]), torch.from_numpy(feature)[None])
-        pixel = out['target_xy'][0].numpy()
+        pixel = out['peak_xy'][0].numpy()
         confidence = float(out['presence'][0])
         return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,
                           found=confidence >= self.threshold,

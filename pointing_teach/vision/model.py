@@ -22,8 +22,9 @@ is 4 px and cell (row i, col j) is centred on pixel (4 j + 21, 4 i + 21) (contin
 of :mod:`pointing_teach.vision.scenes`).
 
 Shapes: images (B, 3, H, W) float in [0, 1]; x_f (B, C, h, w); x_o, x_hp (B, h, w);
-x_ho (B, K, h, w), K orientations; p_h = softmax(x_hp) over cells, p_o(k | c) = softmax(x_ho)
-over orientations at each cell, and the hand's orientation p_o (B, K) = sum_c p_h(c) p_o(. | c).
+x_ho (B, K, h, w), K orientations (made from a direction per cell, see ``orientation_head``);
+p_h = softmax(x_hp) over cells, p_o(k | c) = softmax(x_ho) over orientations at each cell, and
+the hand's orientation p_o (B, K) = sum_c p_h(c) p_o(. | c).
 """
 
 import math
@@ -42,6 +43,11 @@ STRIDE = 4
 CELL_OFFSET = 21.0
 RECEPTIVE_FIELD = 42
 HEADS = ('pointing', 'fc', 'conv')
+ORIENTATION_HEADS = ('vector', 'free')
+PEAK_RADIUS = 2  # cells around the attention peak that its location is averaged over
+# Images in [0, 1] are centred and scaled to about unit spread before the first convolution.
+INPUT_MEAN = 0.5
+INPUT_SCALE = 4.0
 
 
 @dataclass(frozen=True)
@@ -65,6 +71,10 @@ class ModelConfig:
     # Fixed factor on the 1x1 bottleneck logits and the finder response: the same function
     # class as the paper, but the spatial softmaxes sharpen ``logit_gain`` times faster.
     logit_gain: float = 1.0
+    # x_ho: 'vector' reads a direction (a, b) per cell and makes the K orientation logits
+    # a cos(theta_k) + b sin(theta_k), so learning one direction teaches its neighbours;
+    # 'free' is a free 1x1 convolution to K logits.
+    orientation_head: str = 'vector'
 
     def channels(self) -> Tuple[int, ...]:
         """Return the backbone's channel counts after the width multiplier."""
@@ -93,13 +103,20 @@ class Backbone(nn.Module):
                 layers.append(nn.MaxPool2d(2))
             previous = count
         self.layers = nn.Sequential(*layers)
+        # He initialisation keeps the spatial contrast of the image through the eight layers;
+        # with PyTorch's default the per-cell differences of x_f start 50x smaller than its
+        # mean and the hand (a few cells of the map) took thousands of steps to surface.
+        for layer in self.layers:
+            if isinstance(layer, nn.Conv2d):
+                nn.init.kaiming_normal_(layer.weight, nonlinearity='relu')
+                nn.init.zeros_(layer.bias)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """Return x_f; inputs smaller than the receptive field are refused."""
         if min(images.shape[-2:]) < RECEPTIVE_FIELD:
             raise ValueError('input %s is smaller than the %d px receptive field'
                              % (tuple(images.shape[-2:]), RECEPTIVE_FIELD))
-        return self.layers(images)
+        return self.layers((images - INPUT_MEAN) * INPUT_SCALE)
 
 
 def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
@@ -108,6 +125,23 @@ def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
     cols = torch.arange(w, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
     rows = torch.arange(h, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
     return torch.stack([(weights.sum(1) * cols).sum(-1), (weights.sum(2) * rows).sum(-1)], -1)
+
+
+def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS) -> torch.Tensor:
+    """Return (B, 2) soft-argmax (pixels) of the cells within ``radius`` cells of the peak.
+
+    Where the attention is split between two objects the global soft-argmax lands between
+    them, on neither; around the peak it lands on the stronger one, with sub-cell precision.
+    Training keeps the global soft-argmax (differentiable everywhere, as the paper has it).
+    """
+    b, h, w = weights.shape
+    peak = weights.flatten(1).argmax(1)
+    rows = torch.arange(h, device=weights.device)[None, :, None]
+    cols = torch.arange(w, device=weights.device)[None, None, :]
+    near = ((rows - (peak // w)[:, None, None]).abs() <= radius) & (
+        (cols - (peak % w)[:, None, None]).abs() <= radius)
+    local = weights * near
+    return soft_argmax(local / local.sum((1, 2), keepdim=True))
 
 
 def spatial_softmax(logits: torch.Tensor) -> torch.Tensor:
@@ -126,7 +160,18 @@ class PointingNet(nn.Module):
         self.backbone = Backbone(channels)
         self.objectness = nn.Conv2d(channels[-1], 1, 1)
         self.hand_position = nn.Conv2d(channels[-1], 1, 1)
-        self.hand_orientation = nn.Conv2d(channels[-1], config.orientations, 1)
+        if config.orientation_head not in ORIENTATION_HEADS:
+            raise ValueError('orientation_head must be one of %s, not %r'
+                             % (ORIENTATION_HEADS, config.orientation_head))
+        vector = config.orientation_head == 'vector'
+        self.hand_orientation = nn.Conv2d(channels[-1], 2 if vector else config.orientations, 1)
+        angles = torch.arange(config.orientations) * (2 * math.pi / config.orientations)
+        # (K, 2) maps a direction (a, b) to the K logits; None for the free head.
+        self.register_buffer('orientation_basis', torch.stack([angles.cos(), angles.sin()], 1)
+                             if vector else None, persistent=False)
+        for head in (self.objectness, self.hand_position, self.hand_orientation):
+            nn.init.normal_(head.weight, std=0.01)
+            nn.init.zeros_(head.bias)
         # Beyond the paper: "is the object here" = sigmoid(scale * (max cosine - bias)).
         self.presence = nn.Parameter(torch.tensor([10.0, 0.5]))
         # Beam-kernel spectra by map size: pure functions of the size, computed once each
@@ -154,14 +199,18 @@ class PointingNet(nn.Module):
         """Localize the pointed-at object in exemplars (B, 3, H, W).
 
         Returns x_f, x_o, x_m, x_o* (attention), p_h, p_o (B, K), p_o_cells (B, K, h, w),
-        hand_xy (B, 2), target_xy (B, 2) in pixels and the feature f (B, C).
+        hand_xy (B, 2), target_xy (B, 2; global soft-argmax, for training), peak_xy (B, 2;
+        around the peak, for use) in pixels and the feature f (B, C).
         """
         x_f = self.backbone(images)
         gain = self.config.logit_gain
         x_o = gain * self.objectness(x_f)[:, 0]
         p_h = spatial_softmax(gain * self.hand_position(x_f)[:, 0])
         # An orientation distribution at every cell; the hand's is its p_h-weighted mean.
-        p_o_cells = F.softmax(gain * self.hand_orientation(x_f), dim=1)
+        x_ho = self.hand_orientation(x_f)
+        if self.orientation_basis is not None:
+            x_ho = torch.einsum('kc,bcyx->bkyx', self.orientation_basis, x_ho)
+        p_o_cells = F.softmax(gain * x_ho, dim=1)
         p_o = torch.einsum('bkyx,byx->bk', p_o_cells, p_h)
         if self.config.modulation:
             x_m = soft_modulation(p_h, p_o_cells, self.config.beam_width_deg,
@@ -173,13 +222,15 @@ class PointingNet(nn.Module):
         feature = torch.einsum('bcyx,byx->bc', x_f, attention)
         return {'x_f': x_f, 'x_o': x_o, 'x_m': x_m, 'attention': attention, 'p_h': p_h,
                 'p_o': p_o, 'p_o_cells': p_o_cells, 'hand_xy': soft_argmax(p_h),
-                'target_xy': soft_argmax(attention), 'feature': feature}
+                'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
+                'feature': feature}
 
     def find(self, images: torch.Tensor, feature: torch.Tensor) -> Dict[str, torch.Tensor]:
         """Localize the object of ``feature`` (B, C) in search images (B, 3, H, W).
 
         Returns the response (B, h, w) (f as a 1x1 filter, times logit_gain / sqrt(C)), its softmax
-        ``attention``, ``target_xy`` (B, 2) and ``presence`` (B,) in [0, 1].
+        ``attention``, ``target_xy`` and ``peak_xy`` (B, 2) as in :meth:`teach`, and
+        ``presence`` (B,) in [0, 1].
         """
         x_f = self.backbone(images)
         response = torch.einsum('bcyx,bc->byx', x_f, feature) * (
@@ -189,7 +240,8 @@ class PointingNet(nn.Module):
                               F.normalize(feature, dim=1)).flatten(1).max(1).values
         presence = torch.sigmoid(self.presence[0] * (cosine - self.presence[1]))
         return {'response': response, 'attention': attention,
-                'target_xy': soft_argmax(attention), 'presence': presence}
+                'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
+                'presence': presence}
 
 
 class RegressionNet(nn.Module):
@@ -221,8 +273,9 @@ class RegressionNet(nn.Module):
                                       nn.Linear(wide, 2))
 
     def teach(self, images: torch.Tensor) -> Dict[str, torch.Tensor]:
-        """Return ``target_xy`` (B, 2) in pixels; the head predicts it in units of the image."""
-        return {'target_xy': self.head(self.backbone(images)) * self.config.input_size}
+        """Return ``target_xy`` = ``peak_xy`` (B, 2) in pixels (the head regresses it)."""
+        xy = self.head(self.backbone(images)) * self.config.input_size
+        return {'target_xy': xy, 'peak_xy': xy}
 
 
 def build_model(config: ModelConfig) -> nn.Module:

@@ -79,6 +79,7 @@ class ScenePair:
     present: bool
     fingertip_xy: Point
     pointing_deg: float
+    hand_box: Box
     target_name: str
 
 
@@ -260,7 +261,7 @@ class SceneGenerator:
         return allowed
 
     def exemplar(self, rng: np.random.Generator) -> Optional[Tuple]:
-        """Draw an exemplar; return (image, target index, box, fingertip, angle) or None."""
+        """Draw an exemplar: (image, target index, box, fingertip, angle, hand box) or None."""
         c = self.config
         image = backdrop(rng, c.image_size)
         target_index, target_rgba = self.pick_objects(rng, 1, exclude='')[0]
@@ -279,7 +280,7 @@ class SceneGenerator:
             paste_sprite(image, rgba, box_centre(box))
         paste_sprite(image, target_rgba, box_centre(target_box))
         paste_sprite(image, hand_rgba, hand_centre)
-        return image, target_index, target_box, tip_xy, angle
+        return image, target_index, target_box, tip_xy, angle, hand_box
 
     def search(self, rng: np.random.Generator, target_index: int,
                present: bool) -> Optional[Tuple[np.ndarray, Optional[Box]]]:
@@ -313,7 +314,7 @@ class SceneGenerator:
             drawn = self.exemplar(rng)
             if drawn is None:
                 continue
-            image, target_index, target_box, tip_xy, angle = drawn
+            image, target_index, target_box, tip_xy, angle, hand_box = drawn
             found = self.search(rng, target_index, present)
             if found is not None:
                 break
@@ -323,5 +324,5 @@ class SceneGenerator:
         search_image, search_box = found
         return ScenePair(image, search_image, box_centre(target_box), target_box,
                          None if search_box is None else box_centre(search_box), search_box,
-                         present, (float(tip_xy[0]), float(tip_xy[1])), angle,
+                         present, (float(tip_xy[0]), float(tip_xy[1])), angle, hand_box,
                          self.objects[target_index].name)

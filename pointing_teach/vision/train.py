@@ -18,8 +18,11 @@ One step draws ``batch_size`` fresh scene pairs (sample index = step * batch_siz
 resumed run sees exactly the data an uninterrupted one would), and minimises
 
     MSE(p, target) + MSE(p_hat, target_hat) [present pairs] + w * BCE(presence, present)
+        + direction + hand        (pointing_losses)
 
 with coordinates in units of the image side. Only target locations supervise: no hand labels.
+The curriculum starts with exemplars holding the target alone (and the hand), where the
+saliency-weighted direction loss teaches the hand maps; distractors follow.
 Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
 the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
 ``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
@@ -61,7 +64,7 @@ BASELINES = {
 class TrainConfig:
     """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
 
-    steps: int = 1000
+    steps: int = 8000
     batch_size: int = 16
     lr: float = 1e-3
     final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
@@ -71,17 +74,19 @@ class TrainConfig:
     absent_every: int = 4  # every 4th search scene lacks the target (presence training)
     presence_weight: float = 0.05
     pointing_weight: float = 1.0  # direction + hand losses (see pointing_losses)
+    near_target_px: float = 32.0  # cells this close see the target itself (pointing_losses)
+    # The direction loss is weighted by image_saliency ** saliency_power: the backdrop cells,
+    # which cannot know where the target is, otherwise drown the few cells of the hand.
+    saliency_power: float = 4.0
     seed: int = 1
     checkpoint_every: int = 250
     log_every: int = 50
     threads: int = 2
     # Curriculum: (before step, exemplar distractors (min, max)) phases, then the scene's own
-    # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps.
-    # The shipped default never leaves the first phase: within the CPU budget every run that
-    # went on to distractors (e.g. --curriculum 500 1000 --steps 3600) lost the target to the
-    # midpoint of the objects, the hand maps never having learned, and longer single-object
-    # runs degraded after ~1000 steps (docs/vision.md).
-    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((1000, (0, 0)), (1000, (1, 1)))
+    # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps,
+    # and the only other thing the saliency weights show is the hand, whose direction the
+    # direction loss then learns; distractors come once the hand maps can suppress them.
+    curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((2500, (0, 0)), (4000, (1, 1)))
 
 
 def phase_generators(generator: SceneGenerator,
@@ -102,10 +107,12 @@ def learning_rate(config: TrainConfig, step: int) -> float:
 
 
 def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int,
-              beam_width_deg: float) -> Tuple[torch.Tensor, torch.Tensor]:
+              beam_width_deg: float, near_px: float) -> Tuple[torch.Tensor, torch.Tensor]:
     """Return (hits (B, K, h, w), valid (B, h, w)): is the target inside each cell's beam k.
 
-    ``valid`` drops the cells within 8 px of the target, whose direction is undefined.
+    ``valid`` drops the cells within ``near_px`` of the target: their receptive field holds part
+    of the target, so they can tell its direction from what they see of it, and they would
+    teach p_h that the hand sits next to the object.
     """
     h, w = shape
     xs = torch.arange(w, dtype=torch.float32) * STRIDE + CELL_OFFSET
@@ -117,36 +124,74 @@ def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int
     difference = torch.remainder(direction[:, None] - centres[None, :, None, None] + math.pi,
                                  2 * math.pi) - math.pi
     hits = (difference.abs() <= math.radians(beam_width_deg) / 2).float()
-    return hits, torch.hypot(dx, dy) >= 2 * STRIDE
+    return hits, torch.hypot(dx, dy) > near_px
+
+
+def image_saliency(images: torch.Tensor, shape: Tuple[int, int], power: float) -> torch.Tensor:
+    """Return (B, h, w) weights of the feature cells: how much the image shows there.
+
+    The local difference from a 17 px box blur, averaged over 17 px around each cell centre,
+    normalised to mean 1 per image, clipped at 5 and raised to ``power``. It is computed from
+    the pixels alone (no label): the smooth backdrop scores low, sprite edges high.
+    """
+    h, w = shape
+    blur = images
+    for _ in range(2):
+        blur = F.avg_pool2d(blur, 9, 1, 4, count_include_pad=False)
+    detail = F.avg_pool2d((images - blur).abs().sum(1, keepdim=True), 17, 1, 8,
+                          count_include_pad=False)[:, 0]
+    rows = (torch.arange(h) * STRIDE + int(CELL_OFFSET)).long()
+    cols = (torch.arange(w) * STRIDE + int(CELL_OFFSET)).long()
+    cells = detail[:, rows][:, :, cols]
+    cells = cells / cells.mean((1, 2), keepdim=True).clamp(min=1e-6)
+    return cells.clamp(max=5.0) ** power
 
 
 def pointing_losses(taught: Dict[str, torch.Tensor], target_xy: torch.Tensor,
-                    config: ModelConfig) -> Tuple[torch.Tensor, torch.Tensor]:
+                    config: ModelConfig, near_px: float,
+                    cell_weights: Optional[torch.Tensor] = None
+                    ) -> Tuple[torch.Tensor, torch.Tensor]:
     """Return (direction loss, hand loss), both derived from the target location only.
 
-    Direction: at every cell, -log P(the target lies in the cell's beam) under p_o(k | c),
-    averaged over the cells; only the hand's cells can see where the target is, so only they
-    learn a confident answer. Hand: the same per-cell loss (held fixed) averaged under p_h, so
-    p_h moves to the cells that know the direction - the hand - without a hand label.
+    Direction: at every cell farther than ``near_px`` from the target, -log P(the target lies
+    in the cell's beam) under p_o(k | c), averaged over those cells with ``cell_weights``
+    (B, h, w) (uniform if None); only the hand's cells can know where the target is, so only
+    they learn a confident answer. Hand: the same per-cell loss (held fixed, the near cells at
+    chance) averaged under p_h, so p_h moves to the cells that know the direction - the hand -
+    without a hand label.
     """
     p_o_cells = taught['p_o_cells']
     hits, valid = beam_hits(target_xy, p_o_cells.shape[-2:], config.orientations,
-                            config.beam_width_deg)
-    per_cell = -torch.log((p_o_cells * hits).sum(1) + 1e-4) * valid
-    direction = per_cell.sum((1, 2)) / valid.sum((1, 2)).clamp(min=1)
-    hand = (taught['p_h'] * per_cell.detach()).sum((1, 2))
+                            config.beam_width_deg, near_px)
+    per_cell = -torch.log((p_o_cells * hits).sum(1) + 1e-4)
+    weights = valid.float() if cell_weights is None else valid * cell_weights
+    direction = (per_cell * weights).sum((1, 2)) / weights.sum((1, 2)).clamp(min=1e-6)
+    chance = torch.full_like(per_cell, -math.log(config.beam_width_deg / 360.0))
+    hand = (taught['p_h'] * torch.where(valid, per_cell.detach(), chance)).sum((1, 2))
     return direction.mean(), hand.mean()
 
 
-def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig) -> Dict[str, object]:
-    """Return the loss terms and predictions of one batch (any head)."""
+def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
+                focus_on_hand: bool = False) -> Dict[str, object]:
+    """Return the loss terms and predictions of one batch (any head).
+
+    With ``focus_on_hand`` the direction loss is also weighted by p_h (held fixed): once
+    exemplars hold distractors, their cells are salient too, and their confidently wrong
+    directions would otherwise unlearn the hand's.
+    """
     side = float(batch.exemplar.shape[-1])
     taught = model.teach(batch.exemplar)
     out = {'teach_xy': taught['target_xy'],
            'loss': F.mse_loss(taught['target_xy'] / side, batch.target_xy / side)}
     if 'p_o_cells' in taught and config.pointing_weight > 0:
-        direction, hand = pointing_losses(taught, batch.target_xy, model.config)
+        weights = image_saliency(batch.exemplar, taught['p_o_cells'].shape[-2:],
+                                 config.saliency_power)
+        if focus_on_hand:
+            weights = weights * taught['p_h'].detach()
+        direction, hand = pointing_losses(taught, batch.target_xy, model.config,
+                                          config.near_target_px, weights)
         out['loss'] = out['loss'] + config.pointing_weight * (direction + hand)
+        out['direction'] = direction
     if 'feature' in taught:
         found = model.find(batch.search, taught['feature'])
         present = batch.present
@@ -202,6 +247,9 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
     With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt``.
     """
     torch.set_num_threads(train_config.threads)
+    # Peaked softmaxes send denormal floats through the backward pass; on these CPUs they
+    # made a step 3x slower after a few hundred steps.
+    torch.set_flush_denormal(True)
     torch.manual_seed(train_config.seed)
     model = build_model(model_config)
     optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr,
@@ -228,7 +276,7 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
         batch = collate([source.pair(train_config.seed, i,
                                      is_present(i, train_config.absent_every))
                          for i in range(first, first + train_config.batch_size)])
-        out = step_losses(model, batch, train_config)
+        out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0])
         optimizer.zero_grad(set_to_none=True)
         out['loss'].backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
@@ -254,6 +302,7 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
 def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
     """Return the loss and the batch accuracies of one step (in %)."""
     record = {'loss': float(out['loss'].detach()),
+              **({'direction': float(out['direction'].detach())} if 'direction' in out else {}),
               'teach_acc': 100.0 * hits(out['teach_xy'].detach().numpy(),
                                         batch.target_box).mean()}
     if 'find_xy' in out:

@@ -30,7 +30,7 @@ from torch import nn
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig
 
-FORMAT = 1
+FORMAT = 2  # 2: inputs centred in the backbone
 SHIPPED = os.path.join(os.path.dirname(__file__), 'weights', 'pointing_model.pt')
 
 
@@ -78,7 +78,10 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     except Exception as error:  # pickle, zip or torch errors all mean "not our file"
         raise WeightsError('%s is not a weights file of this package (%s)' % (path, error))
     if not isinstance(stored, dict) or stored.get('format') != FORMAT:
-        raise WeightsError('%s has an unknown layout (expected format %d)' % (path, FORMAT))
+        raise WeightsError('%s has format %r, this code reads format %d: train it again with '
+                           'this version (train) or use the shipped weights'
+                           % (path, stored.get('format') if isinstance(stored, dict) else None,
+                              FORMAT))
     fields = {f.name for f in dataclasses.fields(ModelConfig)}
     if set(stored['model']) != fields:
         raise WeightsError('%s was saved with model config keys %s; this code expects %s'
