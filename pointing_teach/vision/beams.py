@@ -97,8 +97,12 @@ def soft_modulation(hand_position: torch.Tensor, orientation: torch.Tensor,
     return outside + (inside - outside) * inside_probability
 
 
-def circular_mean_deg(weights: np.ndarray) -> float:
-    """Return the mean angle (degrees) of a distribution (K,) over the K beam orientations."""
-    angles = np.arange(len(weights)) * (2 * np.pi / len(weights))
-    return float(np.degrees(np.arctan2((weights * np.sin(angles)).sum(),
-                                       (weights * np.cos(angles)).sum())))
+def circular_mean_deg(weights: np.ndarray) -> np.ndarray:
+    """Return the mean angles (degrees) of distributions (..., K) over the K beam orientations.
+
+    A single distribution (K,) gives a 0-d array, usable as a float.
+    """
+    count = weights.shape[-1]
+    angles = np.arange(count) * (2 * np.pi / count)
+    return np.degrees(np.arctan2((weights * np.sin(angles)).sum(-1),
+                                 (weights * np.cos(angles)).sum(-1)))

@@ -21,7 +21,6 @@ Accuracy: IoU >= 0.5 between the true box and a same-size box centred on the pre
 
 import argparse
 import json
-import math
 import os
 import sys
 from typing import Dict, List, Optional, Sequence
@@ -30,6 +29,7 @@ import numpy as np
 import torch
 
 from pointing_teach.vision.assets import AssetError, load_hand_folder, load_object_folder
+from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import collate, font_generator, TEST_SAMPLES, TEST_SEED, test_pairs
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
@@ -57,7 +57,7 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair],
             taught = net.teach(batch.exemplar)
             out = {'teach_xy': taught['peak_xy'], 'teach_soft_xy': taught['target_xy']}
             if 'hand_xy' in taught:
-                out.update(hand_xy=taught['hand_xy'], hand_deg=hand_direction_deg(taught['p_o']))
+                out.update(hand_xy=taught['hand_xy'], p_o=taught['p_o'])
             if 'feature' in taught:
                 found = net.find(batch.search, taught['feature'])
                 out.update(find_xy=found['peak_xy'], find_soft_xy=found['target_xy'],
@@ -65,12 +65,6 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair],
             for key, value in out.items():
                 parts.setdefault(key, []).append(value.numpy())
     return {k: np.concatenate(v) for k, v in parts.items()}
-
-
-def hand_direction_deg(p_o: torch.Tensor) -> torch.Tensor:
-    """Return (B,) circular means in degrees of orientation distributions p_o (B, K)."""
-    angles = torch.arange(p_o.shape[1], dtype=p_o.dtype) * (2 * math.pi / p_o.shape[1])
-    return torch.rad2deg(torch.atan2((p_o * angles.sin()).sum(1), (p_o * angles.cos()).sum(1)))
 
 
 def hand_scores(out: Dict[str, np.ndarray], pairs: Sequence[ScenePair]) -> Dict[str, float]:
@@ -82,7 +76,8 @@ def hand_scores(out: Dict[str, np.ndarray], pairs: Sequence[ScenePair]) -> Dict[
     boxes = np.array([p.hand_box for p in pairs])
     x, y = out['hand_xy'][:, 0], out['hand_xy'][:, 1]
     on_hand = (x >= boxes[:, 0]) & (x <= boxes[:, 2]) & (y >= boxes[:, 1]) & (y <= boxes[:, 3])
-    error = (out['hand_deg'] - np.array([p.pointing_deg for p in pairs]) + 180.0) % 360.0 - 180.0
+    error = (circular_mean_deg(out['p_o']) - np.array([p.pointing_deg for p in pairs])
+             + 180.0) % 360.0 - 180.0
     return {'hand_located': percent(on_hand),
             'direction_within_15deg': percent(np.abs(error) <= 15.0)}
 

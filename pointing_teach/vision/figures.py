@@ -121,7 +121,7 @@ def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair]) -> np.ndarra
         mark(exemplar, taught['peak_xy'][index].numpy(), (230, 0, 0))
         mark(search, found['peak_xy'][index].numpy(), (230, 0, 0))
         hand = taught['hand_xy'][index].numpy()
-        angle = np.radians(circular_mean_deg(taught['p_o'][index].numpy()))
+        angle = float(np.radians(circular_mean_deg(taught['p_o'][index].numpy())))
         mark(exemplar, hand, (255, 220, 0))
         tip = hand + 25 * np.array([np.cos(angle), np.sin(angle)])
         cv2.line(exemplar, (int(hand[0]), int(hand[1])), (int(tip[0]), int(tip[1])),

@@ -128,7 +128,7 @@ class PointingModel:
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
             feature=out['feature'][0].numpy().astype(np.float32),
             hand_pixel=(float(hand[0]), float(hand[1])),
-            hand_angle_deg=circular_mean_deg(out['p_o'][0].numpy()),
+            hand_angle_deg=float(circular_mean_deg(out['p_o'][0].numpy())),
             attention=attention, modulation=out['x_m'][0].numpy(),
             objectness=out['x_o'][0].numpy())
 
