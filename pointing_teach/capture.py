@@ -63,7 +63,6 @@ class CaptureSource(FrameSource):
         self._capture = capture
         self._target = target
         self.description = description
-        self._is_device = is_device
         self.live = is_device
 
     def read(self) -> Optional[np.ndarray]:
@@ -77,12 +76,12 @@ class CaptureSource(FrameSource):
 
     def rewind(self) -> None:
         """Seek a video file back to its first frame; a device has no start to go back to."""
-        if not self._is_device:
+        if not self.live:
             self._capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
 
     def reopen(self) -> bool:
         """Release a device and open it once more (an unplugged V4L2 device fails at once)."""
-        if not self._is_device:
+        if not self.live:
             return False
         self._capture.release()
         self._capture = cv2.VideoCapture(self._target)

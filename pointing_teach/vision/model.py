@@ -134,7 +134,7 @@ def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS) -> torch.
     them, on neither; around the peak it lands on the stronger one, with sub-cell precision.
     Training keeps the global soft-argmax (differentiable everywhere, as the paper has it).
     """
-    b, h, w = weights.shape
+    h, w = weights.shape[-2:]
     peak = weights.flatten(1).argmax(1)
     rows = torch.arange(h, device=weights.device)[None, :, None]
     cols = torch.arange(w, device=weights.device)[None, None, :]
