@@ -114,5 +114,5 @@ def tiny_model(tmp_path_factory):
 
     path = str(tmp_path_factory.mktemp('weights') / 'tiny.pt')
     save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
-                 0.5, {})
+                 0.5, {}, views=2)
     return PointingModel.load(path)

@@ -84,19 +84,20 @@ def test_threshold_calibration_separates_the_scores() -> None:
 
 @pytest.fixture
 def tiny_weights(tmp_path) -> str:
-    """Write randomly initialised tiny weights and return their path."""
+    """Write randomly initialised tiny weights (two views) and return their path."""
     path = str(tmp_path / 'tiny.pt')
     torch.manual_seed(0)
-    save_weights(path, build_model(TINY).eval(), SceneConfig(), 0.5, {})
+    save_weights(path, build_model(TINY).eval(), SceneConfig(), 0.5, {}, views=2)
     return path
 
 
-def test_inference_api_on_camera_frames(tiny_weights) -> None:
-    model = PointingModel.load(tiny_weights)
-    assert len(model.weights_sha256) == 64 and model.feature_dim == 64
+@pytest.mark.parametrize('views', [1, 2])
+def test_inference_api_on_camera_frames(tiny_weights, views) -> None:
+    model = PointingModel.load(tiny_weights, views=views)
+    assert len(model.weights_sha256) == 64 and model.feature_dim == 64 * views
     frame = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
     taught = model.teach(frame)
-    assert taught.feature.shape == (64,) and taught.feature.dtype == np.float32
+    assert taught.feature.shape == (64 * views,) and taught.feature.dtype == np.float32
     assert taught.attention.shape == taught.modulation.shape == taught.objectness.shape == (
         110, 150)
     assert 0.0 <= taught.confidence <= 1.0

@@ -37,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--runs', type=int, default=100, help='timed calls per row')
     parser.add_argument('--warmup', type=int, default=5, help='untimed calls first')
+    parser.add_argument('--views', type=int, default=None,
+                        help='mirrored views per call, 1-4 (default: those of the weights)')
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
 
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
-        model = PointingModel.load(args.weights)
+        model = PointingModel.load(args.weights, views=args.views)
         native = model.scene.image_size
         rows = []
         for size in (native, CAMERA_SIZE):
@@ -72,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d), %d torch threads, %d runs'
-          % (model.weights_sha256[:12], model.config.width, model.feature_dim,
-             torch.get_num_threads(), args.runs))
+    print('vision model %s (width %g, D=%d, %d views), %d torch threads, %d runs'
+          % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
+             model.views, torch.get_num_threads(), args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))
     return 0

@@ -37,6 +37,8 @@ from typing import Optional
 import numpy as np
 import torch
 
+NEGLIGIBLE = 1e-30  # hand weights below this are dropped from the modulation (denormals)
+
 
 def beam_kernels(h: int, w: int, orientations: int, beam_width_deg: float) -> torch.Tensor:
     """Return (orientations, 2h-1, 2w-1) float 0/1 masks; index [k, dy+h-1, dx+w-1] is offset.
@@ -90,8 +92,11 @@ def soft_modulation(hand_position: torch.Tensor, orientation: torch.Tensor,
     if spectrum is None:
         spectrum = kernel_spectrum(h, w, orientation.shape[1], beam_width_deg)
     size = (3 * h - 2, 3 * w - 2)
-    product = torch.fft.rfft2(hand_position[:, None] * orientation, s=size) * spectrum.to(
-        hand_position.device)
+    weights = hand_position[:, None] * orientation
+    # The cells the hand is surely not at hold denormal floats, which made this FFT 10x slower
+    # on x86 (300 ms for a 640x480 frame); their share of x_m is below float precision.
+    weights = torch.where(weights > NEGLIGIBLE, weights, torch.zeros((), dtype=weights.dtype))
+    product = torch.fft.rfft2(weights, s=size) * spectrum.to(hand_position.device)
     full = torch.fft.irfft2(product.sum(1), s=size)
     inside_probability = full[:, h - 1:2 * h - 1, w - 1:2 * w - 1]
     return outside + (inside - outside) * inside_probability

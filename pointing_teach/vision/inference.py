@@ -20,7 +20,9 @@ is fine); pixels use the continuous convention of :mod:`pointing_teach.vision.sc
 ``objectness``, ``response``) are at feature resolution (h, w) = (feature_size(H),
 feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see :meth:`cell_centres`.
 
-Objects must appear at the training scale (``PointingModel.scene.object_size_px``).
+Objects must appear at the training scale (``PointingModel.scene.object_size_px``). Teach and
+find combine ``PointingModel.views`` mirrored views of each image (:mod:`.views`); a taught
+feature holds one vector per view.
 A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
@@ -36,6 +38,7 @@ from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.model import CELL_OFFSET, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import load_weights, scene_from_dict
 
 CONFIDENCE_RADIUS_CELLS = 1.5
@@ -50,17 +53,17 @@ class TeachResult:
 
     pixel: Tuple[float, float]
     confidence: float
-    feature: np.ndarray  # (D,) float32: the object's feature f
+    feature: np.ndarray  # (views * D,) float32: the object's feature f of each view
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
-    attention: np.ndarray  # x_o*
-    modulation: np.ndarray  # x_m
-    objectness: np.ndarray  # x_o
+    attention: np.ndarray  # x_o*, combined over the views
+    modulation: np.ndarray  # x_m of the image itself (view 0)
+    objectness: np.ndarray  # x_o of view 0
 
 
 @dataclass(frozen=True)
 class FindResult:
-    """What :meth:`PointingModel.find` saw; ``response`` (h, w) is f applied as a 1x1 filter.
+    """What :meth:`PointingModel.find` saw; ``response`` (h, w) is the cosine similarity to f.
 
     ``confidence`` is the calibrated presence score in [0, 1]; ``found`` is
     ``confidence >= threshold`` of the weights file.
@@ -86,26 +89,31 @@ def check_image(image_rgb: np.ndarray) -> None:
 class PointingModel:
     """The shipped (or any saved) pointing model; see the module docstring."""
 
-    def __init__(self, net: torch.nn.Module, info: Dict[str, object]) -> None:
-        """Wrap a loaded network and its weights-file info (use :meth:`load`)."""
+    def __init__(self, net: torch.nn.Module, info: Dict[str, object],
+                 views: Optional[int] = None) -> None:
+        """Wrap a loaded network and its weights-file info (use :meth:`load`).
+
+        ``views`` overrides the file's; its threshold was calibrated for the file's views.
+        """
         if net.config.head != 'pointing':
             raise ValueError('a %r baseline cannot teach or find objects' % net.config.head)
         self.net = net
         self.config: ModelConfig = net.config
         self.scene: SceneConfig = scene_from_dict(info['scene'])
         self.threshold = float(info['threshold'])
+        self.views = check_views(int(info['views']) if views is None else views)
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
-        self.feature_dim = int(net.feature_dim)
+        self.feature_dim = self.views * int(net.feature_dim)
         self.input_scale = {'native_size': self.scene.image_size,
                             'object_size_px': self.scene.object_size_px,
                             'hand_size_px': self.scene.hand_size_px}
 
     @classmethod
-    def load(cls, path: Optional[str] = None,
-             expected: Optional[ModelConfig] = None) -> 'PointingModel':
+    def load(cls, path: Optional[str] = None, expected: Optional[ModelConfig] = None,
+             views: Optional[int] = None) -> 'PointingModel':
         """Load ``path`` (None = the shipped weights); see :func:`weights_io.load_weights`."""
-        return cls(*load_weights(path, expected))
+        return cls(*load_weights(path, expected), views=views)
 
     @staticmethod
     def cell_centres(h: int, w: int) -> Tuple[np.ndarray, np.ndarray]:
@@ -116,7 +124,7 @@ class PointingModel:
         """Find the object the hand points at; return its location and feature."""
         check_image(image_rgb)
         with torch.inference_mode():
-            out = self.net.teach(to_tensor([image_rgb]))
+            out = teach_views(self.net, to_tensor([image_rgb]), self.views)
         attention = out['attention'][0].numpy()
         pixel = out['peak_xy'][0].numpy()
         xs, ys = self.cell_centres(*attention.shape)
@@ -140,7 +148,8 @@ class PointingModel:
             raise ValueError('expected a feature of shape (%d,), got %s'
                              % (self.feature_dim, feature.shape))
         with torch.inference_mode():
-            out = self.net.find(to_tensor([image_rgb]), torch.from_numpy(feature)[None])
+            out = find_views(self.net, to_tensor([image_rgb]), torch.from_numpy(feature)[None],
+                             self.views)
         pixel = out['peak_xy'][0].numpy()
         confidence = float(out['presence'][0])
         return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,

@@ -49,10 +49,12 @@ from pointing_teach.vision.figures import plot_curves
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import build_model, CELL_OFFSET, ModelConfig, STRIDE
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
+from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
+SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is calibrated for them
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -315,15 +317,15 @@ def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
 
 
 def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int, samples: int,
-                    present: bool, batch_size: int = 50) -> np.ndarray:
+                    present: bool, views: int, batch_size: int = 50) -> np.ndarray:
     """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
     scores = []
     with torch.inference_mode():
         for first in range(0, samples, batch_size):
             batch = collate([generator.pair(seed, i, present)
                              for i in range(first, min(first + batch_size, samples))])
-            feature = model.teach(batch.exemplar)['feature']
-            scores.append(model.find(batch.search, feature)['presence'].numpy())
+            feature = teach_views(model, batch.exemplar, views)['feature']
+            scores.append(find_views(model, batch.search, feature, views)['presence'].numpy())
     return np.concatenate(scores)
 
 
@@ -351,6 +353,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--threads', type=int, default=defaults.threads)
     parser.add_argument('--width', type=float, default=SHIPPED_MODEL.width)
     parser.add_argument('--beam-outside', type=float, default=SHIPPED_MODEL.beam_outside)
+    parser.add_argument('--views', type=int, default=SHIPPED_VIEWS,
+                        help='mirrored views the weights file asks for at inference, 1-4; the '
+                             'presence threshold is calibrated for them (default %(default)s)')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         default=[end for end, _ in defaults.curriculum],
                         help='steps with no / one exemplar distractor (default %(default)s)')
@@ -363,22 +368,23 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
 
 
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
-           scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool) -> None:
-    """Calibrate the presence threshold, then write weights, metrics and curves."""
+           scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool,
+           views: int) -> None:
+    """Calibrate the presence threshold for ``views``, then write weights, metrics, curves."""
     model = result['model']
-    threshold = 0.5
+    threshold, views = 0.5, views if model_config.head == 'pointing' else 1
     metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
                'final': result['history'][-1] if result['history'] else {}}
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         threshold = calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, 400, True),
-            presence_scores(model, generator, VALIDATION_SEED, 400, False))
+            presence_scores(model, generator, VALIDATION_SEED, 400, True, views),
+            presence_scores(model, generator, VALIDATION_SEED, 400, False, views))
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
-        save_weights(path, model, scene, threshold, metrics)
+        save_weights(path, model, scene, threshold, metrics, views)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
     plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
@@ -390,6 +396,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     if min(args.steps, args.batch_size, args.threads) < 1 or args.width <= 0 or args.lr <= 0:
         sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
                          'must be positive\n')
+        return 1
+    try:
+        check_views(args.views)
+    except ValueError as error:
+        sys.stderr.write('train: error: --%s\n' % error)
         return 1
     scene = SceneConfig()
     curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
@@ -409,7 +420,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
             finish(result, config, train_config, scene, generator, out_dir,
-                   args.ship and args.baselines is None)
+                   args.ship and args.baselines is None, args.views)
     except (AssetError, ValueError, OSError) as error:
         sys.stderr.write('train: error: %s\n' % error)
         return 1

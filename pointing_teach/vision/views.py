@@ -1,0 +1,110 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Teach and find at inference on mirrored views of each image, their answers combined.
+
+Nothing in training makes the network mirror-symmetric, so a mirrored image is a second,
+partly independent look at the same scene (a test-time ensemble that needs no extra
+weights). ``views`` mirrored copies run as one batch: view 0 is the image itself, view 1 its
+180 degree turn, views 2 and 3 its left-right and up-down mirrors.
+
+- teach: the views' log-attentions (log softmax of x_o + x_m) are summed, so the location is
+  where all views agree; each view keeps its own feature, and the object's feature is their
+  concatenation (views * D values), view 0 first.
+- find: each view's feature is matched to the search features of the same view by cosine
+  similarity (f applied as a 1x1 filter to the unit-length features), and the similarity
+  maps are averaged. The cosine also serves the presence score; on the held-out test pairs it
+  locates better than the raw dot product the finder is trained with (docs/vision.md).
+
+Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
+pixel, so a mirrored feature map lines up with the original cell for cell; the map size and
+the cell centres are those of the uncropped image.
+"""
+
+from typing import Dict, Tuple
+
+import torch
+import torch.nn.functional as F
+
+from pointing_teach.vision.model import peak_soft_argmax, soft_argmax, spatial_softmax
+
+MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
+# Sharpness of the softmax over the averaged cosine similarity: it only shapes the
+# sub-cell location around the peak and the global soft-argmax reported beside it.
+SIMILARITY_SHARPNESS = 100.0
+
+
+def check_views(views: int) -> int:
+    """Return ``views`` if it is 1 to 4, else raise ValueError saying so."""
+    if not isinstance(views, int) or not 1 <= views <= len(MIRRORS):
+        raise ValueError('views must be an integer from 1 to %d, not %r' % (len(MIRRORS), views))
+    return views
+
+
+def symmetric_crop(images: torch.Tensor) -> torch.Tensor:
+    """Return (B, C, H', W') with H', W' the largest sizes <= H, W that are 2 mod 4."""
+    height, width = images.shape[-2:]
+    return images[..., :height - (height - 2) % 4, :width - (width - 2) % 4]
+
+
+def mirrored(images: torch.Tensor, views: int) -> torch.Tensor:
+    """Return the (views * B, ...) stack of the ``views`` mirrors of (B, ...), view-major."""
+    return torch.cat([images.flip(dims) if dims else images for dims in MIRRORS[:views]])
+
+
+def unmirrored(maps: torch.Tensor, views: int) -> torch.Tensor:
+    """Return (views, B, ...) from the (views * B, ...) maps of :func:`mirrored` views."""
+    parts = maps.chunk(views)
+    return torch.stack([part.flip(dims) if dims else part
+                        for part, dims in zip(parts, MIRRORS[:views])])
+
+
+def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[str, torch.Tensor]:
+    """Return :meth:`PointingNet.teach` combined over ``views`` mirrors of images (B, 3, H, W).
+
+    ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention and
+    ``feature`` is (B, views * D); the other maps are those of view 0.
+    """
+    batch = images.shape[0]
+    out = net.teach(mirrored(symmetric_crop(images), check_views(views)))
+    logits = out['x_o'] + out['x_m']
+    log_attention = F.log_softmax(logits.flatten(1), 1).view_as(logits)
+    attention = spatial_softmax(unmirrored(log_attention, views).sum(0))
+    combined = {key: value[:batch] for key, value in out.items()}
+    combined.update(attention=attention, target_xy=soft_argmax(attention),
+                    peak_xy=peak_soft_argmax(attention),
+                    feature=out['feature'].view(views, batch, -1).transpose(0, 1)
+                    .reshape(batch, -1))
+    return combined
+
+
+def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tensor,
+               views: int) -> Dict[str, torch.Tensor]:
+    """Locate the objects of ``features`` (B, views * D) in images (B, 3, H, W).
+
+    Returns ``response`` (B, h, w), the cosine similarity averaged over the views, its
+    softmax ``attention``, ``target_xy`` and ``peak_xy`` (B, 2) and ``presence`` (B,) in [0, 1]
+    from the best similarity.
+    """
+    batch = images.shape[0]
+    x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
+    per_view = features.view(batch, views, -1).transpose(0, 1).reshape(views * batch, -1)
+    cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
+                          F.normalize(per_view, dim=1))
+    similarity = unmirrored(cosine, views).mean(0)
+    attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
+    best = similarity.flatten(1).max(1).values
+    return {'response': similarity, 'attention': attention,
+            'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
+            'presence': torch.sigmoid(net.presence[0] * (best - net.presence[1]))}

@@ -1,0 +1,103 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Mirrored views at inference: geometry, the one-view case, feature layout, weights files."""
+
+import numpy as np
+import pytest
+import torch
+
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size, ModelConfig,
+                                         STRIDE)
+from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.views import (check_views, find_views, mirrored, MIRRORS,
+                                         symmetric_crop, teach_views, unmirrored)
+from pointing_teach.vision.weights_io import save_weights
+
+TINY = ModelConfig(width=0.0625, min_channels=4)
+
+
+@pytest.mark.parametrize('size', [42, 43, 44, 45, 158, 159, 160, 161, 480, 640])
+def test_the_crop_keeps_the_map_and_lines_mirrored_cells_up(size) -> None:
+    cropped = symmetric_crop(torch.zeros(1, 3, size, size)).shape[-1]
+    assert cropped % 4 == 2 and size - 4 < cropped <= size
+    cells = feature_size(size)
+    assert feature_size(cropped) == cells
+    centres = np.arange(cells) * STRIDE + CELL_OFFSET
+    # Mirroring the cropped image takes pixel x to cropped - x: cell j lands on cell w-1-j.
+    assert np.allclose(cropped - centres, centres[::-1])
+
+
+def test_unmirrored_undoes_mirrored_for_every_view() -> None:
+    images = torch.rand(2, 3, 5, 7)
+    stack = mirrored(images, len(MIRRORS))
+    assert stack.shape == (8, 3, 5, 7)
+    assert torch.equal(stack[2:4], images.flip(-1, -2))
+    for view in unmirrored(stack, len(MIRRORS)):
+        assert torch.equal(view, images)
+
+
+@pytest.mark.parametrize('views', [0, 5, 1.5, '2'])
+def test_a_bad_view_count_is_refused(views) -> None:
+    with pytest.raises(ValueError, match='views must be an integer from 1 to 4'):
+        check_views(views)
+
+
+def test_one_view_teaches_as_the_network_does() -> None:
+    torch.manual_seed(0)
+    net = build_model(TINY).eval()
+    images = torch.rand(2, 3, 158, 158)
+    with torch.inference_mode():
+        plain, viewed = net.teach(images), teach_views(net, images, 1)
+        two = teach_views(net, images, 2)
+    assert torch.allclose(plain['attention'], viewed['attention'], atol=1e-6)
+    assert torch.allclose(plain['peak_xy'], viewed['peak_xy'], atol=1e-3)
+    assert torch.equal(plain['feature'], viewed['feature'])
+    dim = net.feature_dim
+    assert two['feature'].shape == (2, 2 * dim)
+    assert torch.allclose(two['feature'][:, :dim], plain['feature'], atol=1e-6)  # view 0 first
+
+
+@pytest.mark.parametrize('views', [1, 2, 4])
+def test_a_feature_taken_from_the_search_image_is_found_where_it_was_taken(views) -> None:
+    torch.manual_seed(1)
+    net = build_model(TINY).eval()
+    image = torch.rand(1, 3, 98, 118)
+    row, col = 5, 9
+    with torch.inference_mode():
+        maps = net.backbone(mirrored(symmetric_crop(image), views))
+        # Each view's feature is the mirrored map's value at the same scene cell.
+        per_view = unmirrored(maps, views)[:, 0, :, row, col]
+        found = find_views(net, image, per_view.reshape(1, -1), views)
+    assert found['response'].shape == (1, feature_size(98), feature_size(118))
+    assert float(found['response'][0, row, col]) == pytest.approx(1.0, abs=1e-5)
+    assert float(found['response'].max()) <= 1.0 + 1e-5
+    assert found['peak_xy'][0].tolist() == pytest.approx(
+        [col * STRIDE + CELL_OFFSET, row * STRIDE + CELL_OFFSET], abs=STRIDE / 2)
+
+
+def test_weights_carry_their_views_and_older_files_read_as_one(tmp_path) -> None:
+    net = build_model(TINY).eval()
+    two = str(tmp_path / 'two.pt')
+    save_weights(two, net, SceneConfig(), 0.5, {}, views=2)
+    model = PointingModel.load(two)
+    assert model.views == 2 and model.feature_dim == 2 * net.feature_dim
+    assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim
+    older = str(tmp_path / 'older.pt')
+    save_weights(older, net, SceneConfig(), 0.5, {})
+    stored = torch.load(older, weights_only=True)
+    del stored['views']
+    torch.save(stored, older)
+    assert PointingModel.load(older).views == 1
