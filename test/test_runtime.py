@@ -12,13 +12,19 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What every executable shares: discovery stays on localhost unless the user chose otherwise."""
+"""What every executable shares: localhost discovery by default, a clean start and shutdown."""
 
 import os
 import subprocess
 import sys
+import threading
+import time
 
-from pointing_teach.nodes.runtime import default_to_localhost
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from std_msgs.msg import String
+
+from pointing_teach.nodes.runtime import default_to_localhost, shutdown_executor
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -44,3 +50,27 @@ def test_a_node_that_cannot_start_exits_1_with_one_line():
     assert lines[0].startswith("error: source '/no/such/dir' does not exist")
     assert lines[-1] == 'LOCALHOST'
     assert 'Traceback' not in result.stderr
+
+
+def test_shutdown_waits_for_a_running_callback_before_nodes_go(ros_context):
+    node = rclpy.create_node('slow_timer', context=ros_context)
+    publisher = node.create_publisher(String, 'slow', 1)
+    started, outcome = threading.Event(), []
+
+    def slow_callback() -> None:
+        started.set()
+        time.sleep(0.5)
+        try:
+            publisher.publish(String(data='after the sleep'))
+            outcome.append('published')
+        except Exception as error:  # what a destroyed node raises here
+            outcome.append(repr(error))
+    node.create_timer(0.01, slow_callback)
+    executor = MultiThreadedExecutor(num_threads=2, context=ros_context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    assert started.wait(5.0)
+    assert shutdown_executor(executor, spinner, timeout_s=5.0)
+    node.destroy_node()
+    assert outcome[:1] == ['published'] and not spinner.is_alive()

@@ -44,7 +44,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
-from pointing_teach.nodes.runtime import default_to_localhost, StartupError
+from pointing_teach.nodes.runtime import default_to_localhost, shutdown_executor, StartupError
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.weights_io import WeightsError
 
@@ -121,7 +121,7 @@ class Demo:
 
     def close(self) -> None:
         """Stop spinning and destroy every node (the emulator goes with sim_cell)."""
-        self.executor.shutdown()
+        shutdown_executor(self.executor, self._spinner)
         for node in [self.client] + list(reversed(self.nodes)):
             node.destroy_node()
 

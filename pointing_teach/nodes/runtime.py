@@ -15,11 +15,14 @@
 """What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
 
 import os
+import threading
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+
+SHUTDOWN_WAIT_S = 10.0
 
 
 def default_to_localhost() -> None:
@@ -30,6 +33,29 @@ def default_to_localhost() -> None:
     other machines.
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def shutdown_executor(executor: Executor, spinner: Optional[threading.Thread] = None,
+                      timeout_s: float = SHUTDOWN_WAIT_S) -> bool:
+    """Stop ``executor`` and wait up to ``timeout_s`` for the callbacks it is still running.
+
+    Call it before destroying the nodes. Jazzy's ``Executor.shutdown`` returns without waiting
+    (its wait is skipped once the shutdown flag is set), and its MultiThreadedExecutor leaves
+    the worker pool running (rclpy#1309 added the wait after the Jazzy wheels were built); a node
+    destroyed under a running callback ends in "cannot use Destroyable because destruction was
+    requested". ``spinner`` is the thread running ``executor.spin()``, if not this one. Returns
+    whether everything stopped in time.
+    """
+    executor.shutdown()
+    waiters = [spinner] if spinner is not None else []
+    pool = getattr(executor, '_executor', None)  # MultiThreadedExecutor's ThreadPoolExecutor
+    if pool is not None:
+        waiter = threading.Thread(target=pool.shutdown, daemon=True)
+        waiter.start()
+        waiters.append(waiter)
+    for waiter in waiters:
+        waiter.join(timeout_s)
+    return not any(waiter.is_alive() for waiter in waiters)
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
@@ -52,6 +78,7 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     default_to_localhost()
     rclpy.init(args=args)
     nodes: List[Node] = []
+    executor: Optional[Executor] = None
     try:
         nodes = list(make_nodes())
         executor = MultiThreadedExecutor(num_threads=max(threads, os.cpu_count() or 1))
@@ -64,6 +91,8 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
         print('error: %s' % error, flush=True)
         return 1
     finally:
+        if executor is not None:
+            shutdown_executor(executor)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
