@@ -84,7 +84,7 @@ class CaptureSource(FrameSource):
         if not self.live:
             return False
         self._capture.release()
-        self._capture = cv2.VideoCapture(self._target)
+        self._capture = quiet_capture(self._target)
         return self._capture.isOpened()
 
     def close(self) -> None:
@@ -167,10 +167,24 @@ class SyntheticSource(FrameSource):
         return frame
 
 
+def quiet_capture(target) -> cv2.VideoCapture:
+    """Return ``cv2.VideoCapture(target)`` opened without OpenCV's warnings on failure.
+
+    A missing device makes each backend log a warning per try (ten lines for 5 s of retries);
+    the caller says once, in its own words, what is wrong.
+    """
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    try:
+        return cv2.VideoCapture(target)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+
+
 def _open_capture(target, description: str, is_device: bool, retry_s: float) -> CaptureSource:
     deadline = time.monotonic() + max(0.0, retry_s)
     while True:
-        capture = cv2.VideoCapture(target)
+        capture = quiet_capture(target)
         if capture.isOpened():
             return CaptureSource(capture, target, description, is_device)
         capture.release()

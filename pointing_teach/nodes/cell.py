@@ -16,18 +16,22 @@
 
 By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
 Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
-node and the ``dobot`` node talk to the real devices, configured as usual with
-``--ros-args --params-file`` (see config/cell_hardware.yaml). Each node keeps its own name, so
-``ros2 param set /finder object cup`` works as with separate processes.
+node and the ``dobot`` node talk to the real devices. Each node starts from the package's
+parameter file (config/<node>.yaml, as the launch file does: camera device 0, arm on
+/dev/ttyUSB0); ``--ros-args --params-file`` or ``-p node:name:=value`` given to ``cell`` come
+after them and win. Each node keeps its own name, so ``ros2 param set /finder object cup``
+works as with separate processes.
 
 The simulated cell keeps its calibration and objects apart from a real cell's, under
 ``$ROS_HOME/pointing_teach/sim``, so a simulation run never overwrites a real calibration.
 """
 
 import argparse
+import os
 import sys
 from typing import List, Optional
 
+from ament_index_python.packages import get_package_share_directory
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -42,6 +46,39 @@ from pointing_teach.nodes.runtime import run_nodes, StartupError
 from pointing_teach.nodes.sim_cell_node import SimCellNode
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.weights_io import WeightsError
+
+
+PACKAGE = 'pointing_teach'
+SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration')
+HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration')
+
+
+def package_config_dir() -> Optional[str]:
+    """Return the package's config/ folder: installed (colcon) or the source tree (pip -e)."""
+    try:
+        installed = os.path.join(get_package_share_directory(PACKAGE), 'config')
+    except (LookupError, OSError, ValueError):  # not in the ament index (or no index at all)
+        installed = None
+    source = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))), 'config')
+    for folder in (installed, source):
+        if folder and os.path.isfile(os.path.join(folder, 'localizer.yaml')):
+            return folder
+    return None
+
+
+def with_package_parameters(args: List[str], hardware: bool) -> List[str]:
+    """Return ``args`` with the package's parameter files of the cell's nodes put first.
+
+    rclpy applies parameter files and ``-p`` in order, so the user's own come later and win.
+    """
+    folder = package_config_dir()
+    if folder is None:
+        return list(args)
+    files = [os.path.join(folder, name + '.yaml')
+             for name in (HARDWARE_NODES if hardware else SIM_NODES)]
+    ros_args = [arg for path in files if os.path.isfile(path) for arg in ('--params-file', path)]
+    return list(args[:1]) + ['--ros-args'] + ros_args + ['--'] + list(args[1:])
 
 
 def sim_state_overrides(directory: Optional[str] = None) -> dict:
@@ -99,4 +136,5 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--hardware', action='store_true',
                         help='use the camera and the Magician instead of the simulated cell')
     options = parser.parse_args(remove_ros_args(args)[1:])
-    return run_nodes(lambda: build_cell(options.hardware), args, threads=8)
+    return run_nodes(lambda: build_cell(options.hardware),
+                     with_package_parameters(args, options.hardware), threads=8)
