@@ -44,7 +44,9 @@ CELL_OFFSET = 21.0
 RECEPTIVE_FIELD = 42
 HEADS = ('pointing', 'fc', 'conv')
 ORIENTATION_HEADS = ('vector', 'free')
-PEAK_RADIUS = 2  # cells around the attention peak that its location is averaged over
+# Cells around the attention peak that its location is averaged over: 5 (44 px across) placed
+# best on training-split pairs (docs/vision.md); 2 cut the object's own attention short.
+PEAK_RADIUS = 5
 # Images in [0, 1] are centred and scaled to about unit spread before the first convolution.
 INPUT_MEAN = 0.5
 INPUT_SCALE = 4.0
