@@ -53,10 +53,10 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
     on ``views`` mirrored views, as the nodes do.
     """
     parts: Dict[str, List[np.ndarray]] = {}
+    pointing = net.config.head == 'pointing'
     with torch.inference_mode():
         for first in range(0, len(pairs), batch_size):
             batch = collate(pairs[first:first + batch_size])
-            pointing = net.config.head == 'pointing'
             taught = teach_views(net, batch.exemplar, views) if pointing \
                 else net.teach(batch.exemplar)
             out = {'teach_xy': taught['peak_xy'], 'teach_soft_xy': taught['target_xy']}
