@@ -227,6 +227,10 @@ class PointingNet(nn.Module):
                 'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
                 'feature': feature}
 
+    def presence_of(self, best_cosine: torch.Tensor) -> torch.Tensor:
+        """Return "the object is here" in [0, 1] from the best cosine similarity (B,)."""
+        return torch.sigmoid(self.presence[0] * (best_cosine - self.presence[1]))
+
     def find(self, images: torch.Tensor, feature: torch.Tensor) -> Dict[str, torch.Tensor]:
         """Localize the object of ``feature`` (B, C) in search images (B, 3, H, W).
 
@@ -240,7 +244,7 @@ class PointingNet(nn.Module):
         attention = spatial_softmax(response)
         cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
                               F.normalize(feature, dim=1)).flatten(1).max(1).values
-        presence = torch.sigmoid(self.presence[0] * (cosine - self.presence[1]))
+        presence = self.presence_of(cosine)
         return {'response': response, 'attention': attention,
                 'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
                 'presence': presence}

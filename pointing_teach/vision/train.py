@@ -372,7 +372,7 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
            views: int) -> None:
     """Calibrate the presence threshold for ``views``, then write weights, metrics, curves."""
     model = result['model']
-    threshold, views = 0.5, views if model_config.head == 'pointing' else 1
+    threshold = 0.5
     metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
                'final': result['history'][-1] if result['history'] else {}}
     if model_config.head == 'pointing':
@@ -382,6 +382,8 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
             presence_scores(model, generator, VALIDATION_SEED, 400, False, views))
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
+    else:
+        views = 1  # the regression baselines neither teach features nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
         save_weights(path, model, scene, threshold, metrics, views)

@@ -107,4 +107,4 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tenso
     best = similarity.flatten(1).max(1).values
     return {'response': similarity, 'attention': attention,
             'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
-            'presence': torch.sigmoid(net.presence[0] * (best - net.presence[1]))}
+            'presence': net.presence_of(best)}
