@@ -45,14 +45,16 @@ def executor(ros_context: object) -> Iterator[object]:
     """Yield a multithreaded executor bound to this test's context."""
     from rclpy.executors import MultiThreadedExecutor
 
+    from pointing_teach.nodes.runtime import shutdown_executor
+
     executor = MultiThreadedExecutor(context=ros_context)
     try:
         yield executor
     finally:
-        for node in list(executor.get_nodes()):
-            executor.remove_node(node)
+        nodes = list(executor.get_nodes())
+        shutdown_executor(executor)  # no callback still runs when its node goes
+        for node in nodes:
             node.destroy_node()
-        executor.shutdown()
 
 
 @pytest.fixture

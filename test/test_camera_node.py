@@ -14,9 +14,13 @@
 
 """The camera node over rclpy: what it publishes is what the source holds."""
 
+import threading
+import time
+
 import cv2
 import numpy as np
 import pytest
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
@@ -146,3 +150,38 @@ def test_bad_parameters_stop_the_node_with_a_reason(ros_context, parameters, mes
     overrides = [Parameter(name, value=value) for name, value in parameters.items()]
     with pytest.raises(StartupError, match=message):
         CameraNode(context=ros_context, parameter_overrides=overrides)
+
+
+class SlowDevice(FrameSource):
+    """A device whose reads take 0.3 s and which records a close that lands inside a read."""
+
+    description = 'device 8'
+    live = True
+
+    def __init__(self, frame):
+        self.frame, self.reading, self.closed_during_read = frame, threading.Event(), False
+
+    def read(self):
+        self.reading.set()
+        time.sleep(0.3)
+        self.reading.clear()
+        return self.frame
+
+    def close(self):
+        self.closed_during_read = self.reading.is_set()
+
+
+def test_the_source_is_never_released_under_a_read(monkeypatch, ros_context):
+    device = SlowDevice(_frames(1)[0])
+    monkeypatch.setattr(camera_node, 'open_source', lambda *args, **kwargs: device)
+    camera = CameraNode(context=ros_context, parameter_overrides=[
+        Parameter('source', value='8'), Parameter('fps', value=50.0)])
+    spinner = MultiThreadedExecutor(num_threads=2, context=ros_context)
+    spinner.add_node(camera)
+    thread = threading.Thread(target=spinner.spin, daemon=True)
+    thread.start()
+    assert device.reading.wait(5.0)
+    camera.destroy_node()  # with a read in flight, as a node torn down from another thread
+    spinner.shutdown()
+    thread.join(5.0)
+    assert not device.closed_during_read

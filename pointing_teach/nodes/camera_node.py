@@ -14,6 +14,7 @@
 
 """The ``camera`` node: frames from a device, video, folder, image or test pattern on image_raw."""
 
+import threading
 import time
 from typing import List, Optional
 
@@ -96,6 +97,10 @@ class CameraNode(Node):
                          depth=self.get_parameter('queue_depth').value,
                          reliability=RELIABILITY[reliability])
         self._publisher = self.create_publisher(Image, 'image_raw', qos)
+        # The timer's read and destroy_node's release never overlap: OpenCV aborts the process
+        # when a capture is released under a read.
+        self._source_lock = threading.Lock()
+        self._closed = False
         self._timer = self.create_timer(1.0 / fps, self._publish_frame)
         self.frames_published = 0
         self.finished = False
@@ -114,6 +119,11 @@ class CameraNode(Node):
         return SetParametersResult(successful=True)
 
     def _publish_frame(self) -> None:
+        with self._source_lock:
+            if not self._closed:
+                self._publish_next()
+
+    def _publish_next(self) -> None:
         frame = self._source.read()
         if frame is None and self._source.live:
             self._recover()
@@ -155,8 +165,11 @@ class CameraNode(Node):
             self._source.reopen()
 
     def destroy_node(self) -> None:
-        """Release the source with the node."""
-        self._source.close()
+        """Release the source with the node, after a frame being read."""
+        self._timer.cancel()
+        with self._source_lock:
+            self._closed = True
+            self._source.close()
         super().destroy_node()
 
 
