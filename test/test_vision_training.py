@@ -28,8 +28,8 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
-from pointing_teach.vision.train import (beam_hits, calibrate_threshold, image_saliency,
-                                         pointing_losses, train,
+from pointing_teach.vision.train import (beam_hits, calibrate_threshold, finder_cell_loss,
+                                         image_saliency, learning_rate, pointing_losses, train,
                                          TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
@@ -66,8 +66,10 @@ def test_iou_of_same_size_boxes() -> None:
 def test_short_training_beats_chance_by_a_wide_margin() -> None:
     generator = easy_generator()
     config = TrainConfig(steps=100, batch_size=12, lr=3e-3, warmup_steps=10, absent_every=0,
-                         log_every=50, curriculum=())
-    model = train(TINY, config, generator)['model']
+                         log_every=20, curriculum=(), finder_steps=20, finder_warmup_steps=5)
+    result = train(TINY, config, generator)
+    model, history = result['model'], result['history']
+    assert ['finder_ce' in record for record in history] == [False] * 4 + [True]
     batch = collate([generator.pair(12345, i) for i in range(200)])
     with torch.inference_mode():
         predicted = model.teach(batch.exemplar)['target_xy'].numpy()
@@ -75,6 +77,41 @@ def test_short_training_beats_chance_by_a_wide_margin() -> None:
     centre = np.tile([[47.0, 47.0]], (200, 1))  # the best constant guess
     chance = hits(centre, batch.target_box).mean()
     assert accuracy > chance + 0.4, (accuracy, chance)
+
+
+def test_the_finder_phase_restarts_the_learning_rate() -> None:
+    config = TrainConfig(steps=1000, lr=1e-3, warmup_steps=100, finder_steps=200,
+                         finder_lr=3e-4, finder_warmup_steps=20, final_lr_fraction=0.05)
+    assert learning_rate(config, 0) == pytest.approx(1e-5)
+    assert learning_rate(config, 99) == pytest.approx(1e-3)
+    assert learning_rate(config, 799) == pytest.approx(5e-5, rel=1e-3)
+    assert learning_rate(config, 800) == pytest.approx(3e-4 / 20)
+    assert learning_rate(config, 819) == pytest.approx(3e-4)
+    assert learning_rate(config, 999) == pytest.approx(1.5e-5, rel=1e-2)
+    with pytest.raises(ValueError, match='finder phase'):
+        TrainConfig(steps=100, finder_steps=100)
+
+
+def test_finder_cell_loss_rewards_similarity_at_the_target() -> None:
+    # Target at pixel (41, 25): nearest to cell (row 1, col 5), centred on (41, 25); within
+    # 6 px of it lie the 3 x 3 cells around that cell (the diagonal ones 5.7 px away).
+    target, present, absent = torch.tensor([[41.0, 25.0]]), torch.tensor([True]), torch.tensor(
+        [False])
+
+    def loss(cosine: torch.Tensor, here: torch.Tensor) -> float:
+        return float(finder_cell_loss(cosine, target, here, 16.0, 6.0, 0.5))
+    uniform = torch.zeros(1, 4, 8)
+    # 32 cells at logit 0 and "absent" at 8.
+    assert loss(uniform, present) == pytest.approx(math.log(32 + math.exp(8)) - math.log(9))
+    assert loss(uniform, absent) == pytest.approx(math.log(32 + math.exp(8)) - 8, abs=1e-5)
+    at_target = uniform.clone()
+    at_target[0, 1, 5] = 1.0
+    elsewhere = uniform.clone()
+    elsewhere[0, 3, 0] = 1.0
+    assert loss(at_target, present) < 0.01
+    assert loss(at_target, absent) > 7.0  # a cell clears the absent level: wrong for absent
+    assert loss(elsewhere, present) == pytest.approx(
+        math.log(31 + math.exp(16) + math.exp(8)) - math.log(9))
 
 
 def test_threshold_calibration_separates_the_scores() -> None:
@@ -141,6 +178,11 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--width', '0']) == 1
     assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
                                        '--width and --lr must be positive\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--steps', '100',
+                           '--finder-steps', '100']) == 1
+    assert capsys.readouterr().err == (
+        'train: error: --finder-steps: the finder phase (100 steps) must be shorter than the '
+        '100 steps of the whole run\n')
 
 
 def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:

@@ -22,7 +22,10 @@ resumed run sees exactly the data an uninterrupted one would), and minimises
 
 with coordinates in units of the image side. Only target locations supervise: no hand labels.
 The curriculum starts with exemplars holding the target alone (and the hand), where the
-saliency-weighted direction loss teaches the hand maps; distractors follow.
+saliency-weighted direction loss teaches the hand maps; distractors follow. The last
+``finder_steps`` steps (the finder phase) restart the learning rate and add
+``finder_weight * finder_cell_loss``, a cross-entropy on the cosine similarity map that the
+nodes match with.
 Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
 the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
 ``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
@@ -66,7 +69,7 @@ BASELINES = {
 class TrainConfig:
     """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
 
-    steps: int = 8000
+    steps: int = 8800  # all of them, the finder phase included
     batch_size: int = 16
     lr: float = 1e-3
     final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
@@ -89,6 +92,28 @@ class TrainConfig:
     # and the only other thing the saliency weights show is the hand, whose direction the
     # direction loss then learns; distractors come once the hand maps can suppress them.
     curriculum: Tuple[Tuple[int, Tuple[int, int]], ...] = ((2500, (0, 0)), (4000, (1, 1)))
+    # Finder phase (beyond the paper): the MSE of the finder's soft-argmax barely tells the
+    # target's cells from a look-alike's once the mean lands near the target; a cross-entropy
+    # on the cosine map (finder_cell_loss) does, on the similarity the nodes match with, and
+    # its "absent" class trains the not-here decision too.
+    finder_steps: int = 800
+    finder_lr: float = 3e-4
+    finder_warmup_steps: int = 50
+    finder_weight: float = 0.5
+    finder_temperature: float = 16.0
+    finder_radius_px: float = 6.0
+    finder_absent_cosine: float = 0.6
+
+    def __post_init__(self) -> None:
+        """Refuse a finder phase that leaves no main phase."""
+        if not 0 <= self.finder_steps < self.steps:
+            raise ValueError('the finder phase (%d steps) must be shorter than the %d steps '
+                             'of the whole run' % (self.finder_steps, self.steps))
+
+    @property
+    def main_steps(self) -> int:
+        """Steps before the finder phase."""
+        return self.steps - self.finder_steps
 
 
 def phase_generators(generator: SceneGenerator,
@@ -100,12 +125,18 @@ def phase_generators(generator: SceneGenerator,
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
-    """Return the lr of ``step``: linear warm-up, then cosine decay."""
-    if step < config.warmup_steps:
-        return config.lr * (step + 1) / config.warmup_steps
-    progress = (step - config.warmup_steps) / max(1, config.steps - config.warmup_steps)
+    """Return the lr of ``step``: linear warm-up, then cosine decay, once per phase."""
+    if step < config.main_steps:
+        top, warmup, start, length = config.lr, config.warmup_steps, 0, config.main_steps
+    else:
+        top, warmup = config.finder_lr, config.finder_warmup_steps
+        start, length = config.main_steps, config.finder_steps
+    step -= start
+    if step < warmup:
+        return top * (step + 1) / warmup
+    progress = (step - warmup) / max(1, length - warmup)
     low = config.final_lr_fraction
-    return config.lr * (low + (1 - low) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
+    return top * (low + (1 - low) * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
 
 
 def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int,
@@ -173,13 +204,37 @@ def pointing_losses(taught: Dict[str, torch.Tensor], target_xy: torch.Tensor,
     return direction.mean(), hand.mean()
 
 
+def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: torch.Tensor,
+                     temperature: float, radius_px: float, absent_cosine: float) -> torch.Tensor:
+    """Return the cross-entropy of "where is the target, if anywhere" on the cosine map.
+
+    The classes are the cells of ``cosine`` (B, h, w), the finder's similarity map, with
+    logits T * cosine, and "absent" with logit T * ``absent_cosine``. Where ``present`` (B,)
+    the answer is the cells within ``radius_px`` of ``target_xy`` (B, 2, pixels), so every
+    other cell, look-alike distractors included, is a negative and the target must also beat
+    ``absent_cosine``; elsewhere the answer is "absent", so no cell may reach it. That is the
+    rule the finder decides by: the best cell, if its similarity clears a threshold.
+    """
+    h, w = cosine.shape[-2:]
+    xs = torch.arange(w, dtype=cosine.dtype) * STRIDE + CELL_OFFSET
+    ys = torch.arange(h, dtype=cosine.dtype) * STRIDE + CELL_OFFSET
+    near = torch.hypot(xs[None, None, :] - target_xy[:, 0, None, None],
+                       ys[None, :, None] - target_xy[:, 1, None, None]) <= radius_px
+    answer = torch.cat([near.flatten(1) & present[:, None], ~present[:, None]], 1)
+    logits = temperature * torch.cat(
+        [cosine.flatten(1), torch.full_like(cosine[:, 0, :1], absent_cosine)], 1)
+    inside = logits.masked_fill(~answer, -math.inf)
+    return (torch.logsumexp(logits, 1) - torch.logsumexp(inside, 1)).mean()
+
+
 def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
-                focus_on_hand: bool = False) -> Dict[str, object]:
+                focus_on_hand: bool = False, finder_phase: bool = False) -> Dict[str, object]:
     """Return the loss terms and predictions of one batch (any head).
 
     With ``focus_on_hand`` the direction loss is also weighted by p_h (held fixed): once
     exemplars hold distractors, their cells are salient too, and their confidently wrong
-    directions would otherwise unlearn the hand's.
+    directions would otherwise unlearn the hand's. ``finder_phase`` adds
+    :func:`finder_cell_loss`.
     """
     side = float(batch.exemplar.shape[-1])
     taught = model.teach(batch.exemplar)
@@ -200,6 +255,11 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
         if present.any():
             out['loss'] = out['loss'] + F.mse_loss(found['target_xy'][present] / side,
                                                    batch.search_xy[present] / side)
+        if finder_phase and config.finder_weight > 0:
+            out['finder_ce'] = finder_cell_loss(
+                found['cosine'], batch.search_xy, present, config.finder_temperature,
+                config.finder_radius_px, config.finder_absent_cosine)
+            out['loss'] = out['loss'] + config.finder_weight * out['finder_ce']
         out['loss'] = out['loss'] + config.presence_weight * F.binary_cross_entropy(
             found['presence'].clamp(1e-6, 1 - 1e-6), present.float())
         out['find_xy'] = found['target_xy']
@@ -278,7 +338,8 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
         batch = collate([source.pair(train_config.seed, i,
                                      is_present(i, train_config.absent_every))
                          for i in range(first, first + train_config.batch_size)])
-        out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0])
+        out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0],
+                          finder_phase=step >= train_config.main_steps)
         optimizer.zero_grad(set_to_none=True)
         out['loss'].backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
@@ -304,7 +365,8 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
 def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
     """Return the loss and the batch accuracies of one step (in %)."""
     record = {'loss': float(out['loss'].detach()),
-              **({'direction': float(out['direction'].detach())} if 'direction' in out else {}),
+              **{key: float(out[key].detach()) for key in ('direction', 'finder_ce')
+                 if key in out},
               'teach_acc': 100.0 * hits(out['teach_xy'].detach().numpy(),
                                         batch.target_box).mean()}
     if 'find_xy' in out:
@@ -346,7 +408,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
     defaults = TrainConfig()
     parser.add_argument('--out', default='runs/train', help='run folder (default %(default)s)')
-    parser.add_argument('--steps', type=int, default=defaults.steps)
+    parser.add_argument('--steps', type=int, default=defaults.steps,
+                        help='all steps, the finder phase included (default %(default)s)')
+    parser.add_argument('--finder-steps', type=int, default=defaults.finder_steps,
+                        help='steps of the final finder phase (default %(default)s)')
     parser.add_argument('--batch-size', type=int, default=defaults.batch_size)
     parser.add_argument('--lr', type=float, default=defaults.lr)
     parser.add_argument('--seed', type=int, default=defaults.seed)
@@ -406,8 +471,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     scene = SceneConfig()
     curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
-    train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-                               seed=args.seed, threads=args.threads, curriculum=curriculum)
+    try:
+        train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                                   seed=args.seed, threads=args.threads, curriculum=curriculum,
+                                   finder_steps=args.finder_steps)
+    except ValueError as error:
+        sys.stderr.write('train: error: --finder-steps: %s\n' % error)
+        return 1
     model_config = dataclasses.replace(SHIPPED_MODEL, width=args.width,
                                        beam_outside=args.beam_outside)
     if args.baselines is None:
