@@ -29,7 +29,7 @@ the hand's orientation p_o (B, K) = sum_c p_h(c) p_o(. | c).
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import torch
 from torch import nn
@@ -121,11 +121,17 @@ class Backbone(nn.Module):
         return self.layers((images - INPUT_MEAN) * INPUT_SCALE)
 
 
+def cell_centres(h: int, w: int, dtype: torch.dtype = torch.float32,
+                 device: Optional[torch.device] = None) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return (xs (w,), ys (h,)): the pixel centres of an h x w feature map's columns and rows."""
+    def centres(count: int) -> torch.Tensor:
+        return torch.arange(count, dtype=dtype, device=device) * STRIDE + CELL_OFFSET
+    return centres(w), centres(h)
+
+
 def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
     """Return (B, 2) expected (x, y) in pixels of a (B, h, w) distribution over cells."""
-    h, w = weights.shape[-2:]
-    cols = torch.arange(w, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
-    rows = torch.arange(h, dtype=weights.dtype, device=weights.device) * STRIDE + CELL_OFFSET
+    cols, rows = cell_centres(*weights.shape[-2:], weights.dtype, weights.device)
     return torch.stack([(weights.sum(1) * cols).sum(-1), (weights.sum(2) * rows).sum(-1)], -1)
 
 

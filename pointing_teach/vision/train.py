@@ -50,7 +50,8 @@ from pointing_teach.vision.data import (Batch, collate, font_generator, is_prese
                                         VALIDATION_SEED)
 from pointing_teach.vision.figures import plot_curves
 from pointing_teach.vision.metrics import hits
-from pointing_teach.vision.model import build_model, CELL_OFFSET, ModelConfig, STRIDE
+from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
+                                         STRIDE)
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
@@ -148,8 +149,7 @@ def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int
     teach p_h that the hand sits next to the object.
     """
     h, w = shape
-    xs = torch.arange(w, dtype=torch.float32) * STRIDE + CELL_OFFSET
-    ys = torch.arange(h, dtype=torch.float32) * STRIDE + CELL_OFFSET
+    xs, ys = cell_centres(h, w)
     dx = target_xy[:, 0, None, None] - xs[None, None, :]
     dy = target_xy[:, 1, None, None] - ys[None, :, None]
     direction = torch.atan2(dy, dx)
@@ -215,9 +215,7 @@ def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: tor
     ``absent_cosine``; elsewhere the answer is "absent", so no cell may reach it. That is the
     rule the finder decides by: the best cell, if its similarity clears a threshold.
     """
-    h, w = cosine.shape[-2:]
-    xs = torch.arange(w, dtype=cosine.dtype) * STRIDE + CELL_OFFSET
-    ys = torch.arange(h, dtype=cosine.dtype) * STRIDE + CELL_OFFSET
+    xs, ys = cell_centres(*cosine.shape[-2:], cosine.dtype)
     near = torch.hypot(xs[None, None, :] - target_xy[:, 0, None, None],
                        ys[None, :, None] - target_xy[:, 1, None, None]) <= radius_px
     answer = torch.cat([near.flatten(1) & present[:, None], ~present[:, None]], 1)
