@@ -24,6 +24,7 @@ from pointing_teach.vision import assets
 from pointing_teach.vision.assets import (AssetError, HandSprite, identity_key, load_hand_folder,
                                           load_hand_sprites, load_object_folder,
                                           load_object_sprites, read_font_pngs, Sprite)
+from pointing_teach.vision.data import collate
 from pointing_teach.vision.freeze_assets import build_lists
 from pointing_teach.vision.scenes import (box_centre, paste_sprite, rotated_hand,
                                           rotated_hand_with_tip, SceneConfig, SceneGenerator,
@@ -157,6 +158,30 @@ def test_absent_search_scenes_lack_the_target() -> None:
     generator = synthetic_generator()
     pair = generator.pair(3, 4, present=False)
     assert not pair.present and pair.search_xy is None and pair.search_box is None
+
+
+def test_search_scenes_name_the_objects_they_show() -> None:
+    generator = synthetic_generator()
+    colours = {sprite.name: tuple(sprite.rgba[0, 0, :3]) for sprite in generator.objects}
+    for present in (True, False):
+        for index in range(10):
+            pair = generator.pair(4, index, present)
+            pixels = pair.search.reshape(-1, 3)
+            shown = {name for name, colour in colours.items()
+                     if np.all(pixels == colour, axis=1).sum() > 100}
+            assert shown == set(pair.search_names)
+            assert (pair.target_name in pair.search_names) == present
+            assert pair.target_name not in pair.search_names[1:]
+
+
+def test_a_batch_knows_which_search_shows_which_target() -> None:
+    pairs = [synthetic_generator().pair(6, index, index % 2 == 0) for index in range(8)]
+    shows = collate(pairs).shows_target
+    for i, pair in enumerate(pairs):
+        for j, other in enumerate(pairs):
+            assert bool(shows[i, j]) == (pair.target_name in other.search_names)
+    assert shows.diagonal().tolist() == [pair.present for pair in pairs]
+    assert not shows.all() and shows.sum() > shows.diagonal().sum()
 
 
 def test_distractors_stay_off_the_pointing_cone() -> None:

@@ -20,17 +20,18 @@ import threading
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from pointing_teach.vision import evaluate, train as train_cli
 from pointing_teach.vision.assets import HandSprite, Sprite
 from pointing_teach.vision.data import collate
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
-from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.model import build_model, feature_size, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
-from pointing_teach.vision.train import (beam_hits, calibrate_threshold, finder_cell_loss,
-                                         image_saliency, learning_rate, pointing_losses, train,
-                                         TrainConfig)
+from pointing_teach.vision.train import (batch_negative_loss, beam_hits, box_blur,
+                                         calibrate_threshold, finder_cell_loss, image_saliency,
+                                         learning_rate, pointing_losses, train, TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
@@ -66,10 +67,12 @@ def test_iou_of_same_size_boxes() -> None:
 def test_short_training_beats_chance_by_a_wide_margin() -> None:
     generator = easy_generator()
     config = TrainConfig(steps=100, batch_size=12, lr=3e-3, warmup_steps=10, absent_every=0,
-                         log_every=20, curriculum=(), finder_steps=20, finder_warmup_steps=5)
+                         log_every=20, curriculum=(), finder_steps=20, finder_warmup_steps=5,
+                         finder_negative_weight=0.5)
     result = train(TINY, config, generator)
     model, history = result['model'], result['history']
     assert ['finder_ce' in record for record in history] == [False] * 4 + [True]
+    assert ['negative_ce' in record for record in history] == [False] * 4 + [True]
     batch = collate([generator.pair(12345, i) for i in range(200)])
     with torch.inference_mode():
         predicted = model.teach(batch.exemplar)['target_xy'].numpy()
@@ -112,6 +115,26 @@ def test_finder_cell_loss_rewards_similarity_at_the_target() -> None:
     assert loss(at_target, absent) > 7.0  # a cell clears the absent level: wrong for absent
     assert loss(elsewhere, present) == pytest.approx(
         math.log(31 + math.exp(16) + math.exp(8)) - math.log(9))
+
+
+def test_batch_negatives_are_the_other_pairs_search_scenes() -> None:
+    # Two pairs, 2-channel features on 1 x 2 maps; both cells of both search images hold
+    # exemplar 1's feature.
+    features = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+    search_x_f = features[1, None, :, None, None].expand(2, 2, 1, 2)
+    config = TrainConfig(finder_temperature=16.0, finder_absent_cosine=0.5)
+    # Feature 0 on search 1 is orthogonal: 2 cells at logit 0 and "absent" at 8, a right
+    # "absent"; feature 1 on search 0 finds its object: a wrong one. The diagonal never counts.
+    right = math.log(2 + math.exp(8)) - 8
+    wrong = math.log(2 * math.exp(16) + math.exp(8)) - 8
+
+    def loss(shows_target: torch.Tensor) -> float:
+        return float(batch_negative_loss(search_x_f, features, shows_target, config))
+    assert loss(torch.eye(2, dtype=torch.bool)) == pytest.approx((right + wrong) / 2, abs=1e-4)
+    # Search 0 does show exemplar 1's identity (a distractor): that pair is no negative.
+    assert loss(torch.tensor([[True, False], [True, True]])) == pytest.approx(right, abs=1e-5)
+    assert loss(torch.tensor([[True, True], [False, True]])) == pytest.approx(wrong, abs=1e-4)
+    assert loss(torch.ones(2, 2, dtype=torch.bool)) == 0.0
 
 
 def test_threshold_calibration_separates_the_scores() -> None:
@@ -210,6 +233,24 @@ def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:
     _, hand = pointing_losses({'p_o_cells': p_o, 'p_h': on_target}, torch.tensor(
         [[61.0, 21.0]]), ModelConfig(), 32.0)
     assert hand == pytest.approx(-math.log(30.0 / 360.0))
+
+
+@pytest.mark.parametrize('size', [94, 158, 161])
+def test_image_saliency_pools_each_cells_window(size: int) -> None:
+    # The definition, pixel by pixel: square poolings at full resolution, read at the cells.
+    torch.manual_seed(size)
+    images = torch.rand(2, 3, size, size)
+    blur = F.avg_pool2d(F.avg_pool2d(images, 9, 1, 4, count_include_pad=False), 9, 1, 4,
+                        count_include_pad=False)
+    detail = F.avg_pool2d((images - blur).abs().sum(1, keepdim=True), 17, 1, 8,
+                          count_include_pad=False)[:, 0]
+    cells = feature_size(size)
+    centres = torch.arange(cells) * 4 + 21
+    expected = detail[:, centres][:, :, centres]
+    expected = (expected / expected.mean((1, 2), keepdim=True)).clamp(max=5.0) ** 2
+    assert torch.allclose(image_saliency(images, (cells, cells), 2.0), expected, rtol=1e-4)
+    assert torch.allclose(box_blur(images, 9), F.avg_pool2d(images, 9, 1, 4,
+                                                            count_include_pad=False), atol=1e-6)
 
 
 def test_image_saliency_scores_a_sprite_above_the_backdrop() -> None:

@@ -20,7 +20,7 @@ from typing import List, Sequence
 import numpy as np
 import torch
 
-from pointing_teach.vision.assets import load_hand_sprites, load_object_sprites
+from pointing_teach.vision.assets import identity_key, load_hand_sprites, load_object_sprites
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator, ScenePair
 
 TEST_SEED = 903
@@ -38,6 +38,8 @@ class Batch:
     """Tensors of a list of :class:`ScenePair`: images (B, 3, H, W), points (B, 2), boxes (B, 4).
 
     ``search_xy``/``search_box`` hold zeros where the target is absent (``present`` False).
+    ``shows_target`` (B, B) bool: whether search image j shows an object of exemplar i's target
+    identity (the diagonal is ``present``).
     """
 
     exemplar: torch.Tensor
@@ -47,11 +49,13 @@ class Batch:
     search_xy: torch.Tensor
     search_box: np.ndarray
     present: torch.Tensor
+    shows_target: torch.Tensor
 
 
 def collate(pairs: Sequence[ScenePair]) -> Batch:
     """Return the :class:`Batch` of ``pairs``."""
     zero = (0.0, 0.0, 0.0, 0.0)
+    shown = [{identity_key(name) for name in p.search_names} for p in pairs]
     return Batch(
         exemplar=to_tensor([p.exemplar for p in pairs]),
         search=to_tensor([p.search for p in pairs]),
@@ -59,7 +63,9 @@ def collate(pairs: Sequence[ScenePair]) -> Batch:
         target_box=np.array([p.target_box for p in pairs]),
         search_xy=torch.tensor([p.search_xy or zero[:2] for p in pairs], dtype=torch.float32),
         search_box=np.array([p.search_box or zero for p in pairs]),
-        present=torch.tensor([p.present for p in pairs]))
+        present=torch.tensor([p.present for p in pairs]),
+        shows_target=torch.tensor([[identity_key(p.target_name) in names for names in shown]
+                                   for p in pairs]))
 
 
 def is_present(index: int, absent_every: int) -> bool:

@@ -240,10 +240,10 @@ class PointingNet(nn.Module):
     def find(self, images: torch.Tensor, feature: torch.Tensor) -> Dict[str, torch.Tensor]:
         """Localize the object of ``feature`` (B, C) in search images (B, 3, H, W).
 
-        Returns the response (B, h, w) (f as a 1x1 filter, times logit_gain / sqrt(C)), its softmax
-        ``attention``, ``target_xy`` and ``peak_xy`` (B, 2) as in :meth:`teach`, the cosine
-        similarity of f and each cell's x_f ``cosine`` (B, h, w), and ``presence`` (B,) in
-        [0, 1] from the best cosine.
+        Returns the search features x_f, the response (B, h, w) (f as a 1x1 filter, times
+        logit_gain / sqrt(C)), its softmax ``attention``, ``target_xy`` and ``peak_xy`` (B, 2)
+        as in :meth:`teach`, the cosine similarity of f and each cell's x_f ``cosine``
+        (B, h, w), and ``presence`` (B,) in [0, 1] from the best cosine.
         """
         x_f = self.backbone(images)
         response = torch.einsum('bcyx,bc->byx', x_f, feature) * (
@@ -251,7 +251,7 @@ class PointingNet(nn.Module):
         attention = spatial_softmax(response)
         cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
                               F.normalize(feature, dim=1))
-        return {'response': response, 'attention': attention, 'cosine': cosine,
+        return {'x_f': x_f, 'response': response, 'attention': attention, 'cosine': cosine,
                 'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
                 'presence': self.presence_of(cosine.flatten(1).max(1).values)}
 

@@ -81,6 +81,7 @@ class ScenePair:
     pointing_deg: float
     hand_box: Box
     target_name: str
+    search_names: Tuple[str, ...]  # every object in the search scene, the target first if there
 
 
 def resize_longer(rgba: np.ndarray, size_px: int) -> np.ndarray:
@@ -283,12 +284,16 @@ class SceneGenerator:
         return image, target_index, target_box, tip_xy, angle, hand_box
 
     def search(self, rng: np.random.Generator, target_index: int,
-               present: bool) -> Optional[Tuple[np.ndarray, Optional[Box]]]:
-        """Draw a search scene; return (image, target box or None) or None if it did not fit."""
+               present: bool) -> Optional[Tuple[np.ndarray, Optional[Box], Tuple[str, ...]]]:
+        """Draw a search scene: (image, target box or None, object names), or None.
+
+        None means the objects did not fit.
+        """
         c = self.config
         image = backdrop(rng, c.image_size)
         taken: List[Box] = []
         target_box = None
+        names = [self.objects[target_index].name] if present else []
         if present:
             size = int(rng.integers(c.object_size_px[0], c.object_size_px[1] + 1))
             rgba = resize_longer(self.objects[target_index].rgba, size)
@@ -298,13 +303,14 @@ class SceneGenerator:
             taken.append(target_box)
             paste_sprite(image, rgba, box_centre(target_box))
         count = int(rng.integers(c.search_distractors[0], c.search_distractors[1] + 1))
-        for _, rgba in self.pick_objects(rng, count, self.identities[target_index]):
+        for index, rgba in self.pick_objects(rng, count, self.identities[target_index]):
             box = self.free_centre(rng, rgba.shape[:2], taken)
             if box is None:
                 return None
             taken.append(box)
             paste_sprite(image, rgba, box_centre(box))
-        return image, target_box
+            names.append(self.objects[index].name)
+        return image, target_box, tuple(names)
 
     def pair(self, seed: int, index: int, present: bool = True) -> ScenePair:
         """Return pair ``index`` of stream ``seed``; ``present`` puts the target in the search."""
@@ -321,8 +327,8 @@ class SceneGenerator:
         else:
             raise ValueError('scene config %s leaves no room for the objects and the hand'
                              % (self.config,))
-        search_image, search_box = found
+        search_image, search_box, search_names = found
         return ScenePair(image, search_image, box_centre(target_box), target_box,
                          None if search_box is None else box_centre(search_box), search_box,
                          present, (float(tip_xy[0]), float(tip_xy[1])), angle, hand_box,
-                         self.objects[target_index].name)
+                         self.objects[target_index].name, search_names)

@@ -104,6 +104,9 @@ class TrainConfig:
     finder_temperature: float = 16.0
     finder_radius_px: float = 6.0
     finder_absent_cosine: float = 0.6
+    # Every other search scene of the batch lacks this exemplar's target: B - 1 free absent
+    # scenes per exemplar for the not-here decision (finder_cell_loss on each, this weight).
+    finder_negative_weight: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse a finder phase that leaves no main phase."""
@@ -118,11 +121,20 @@ class TrainConfig:
 
 
 def phase_generators(generator: SceneGenerator,
-                     config: TrainConfig) -> List[Tuple[int, SceneGenerator, bool]]:
+                     config: TrainConfig) -> List[Tuple[int, SceneGenerator]]:
     """Return [(before step, generator)] for the curriculum, ending with ``generator`` itself."""
     phases = [(end, SceneGenerator(generator.objects, generator.hands, dataclasses.replace(
         generator.config, distractors=distractors))) for end, distractors in config.curriculum]
     return phases + [(config.steps + 1, generator)]
+
+
+def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
+               step: int) -> Batch:
+    """Return the batch of ``step``: pairs step * batch_size onwards of its phase's scenes."""
+    first = step * config.batch_size
+    source = next(g for end, g in phases if step < end)
+    return collate([source.pair(config.seed, i, is_present(i, config.absent_every))
+                    for i in range(first, first + config.batch_size)])
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
@@ -160,6 +172,14 @@ def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int
     return hits, torch.hypot(dx, dy) > near_px
 
 
+def box_blur(images: torch.Tensor, size: int) -> torch.Tensor:
+    """Return the mean over the ``size`` x ``size`` window of each pixel, the window clipped at
+    the borders (count_include_pad=False), as a row pass then a column pass: the same values
+    as one square pooling, at a fraction of its cost for these kernel sizes."""
+    rows = F.avg_pool2d(images, (1, size), 1, (0, size // 2), count_include_pad=False)
+    return F.avg_pool2d(rows, (size, 1), 1, (size // 2, 0), count_include_pad=False)
+
+
 def image_saliency(images: torch.Tensor, shape: Tuple[int, int], power: float) -> torch.Tensor:
     """Return (B, h, w) weights of the feature cells: how much the image shows there.
 
@@ -170,12 +190,12 @@ def image_saliency(images: torch.Tensor, shape: Tuple[int, int], power: float) -
     h, w = shape
     blur = images
     for _ in range(2):
-        blur = F.avg_pool2d(blur, 9, 1, 4, count_include_pad=False)
-    detail = F.avg_pool2d((images - blur).abs().sum(1, keepdim=True), 17, 1, 8,
-                          count_include_pad=False)[:, 0]
-    rows = (torch.arange(h) * STRIDE + int(CELL_OFFSET)).long()
-    cols = (torch.arange(w) * STRIDE + int(CELL_OFFSET)).long()
-    cells = detail[:, rows][:, :, cols]
+        blur = box_blur(blur, 9)
+    # Every cell's 17 px window lies inside the image (the receptive field is wider), so
+    # one strided pooling from the first window's corner averages exactly the cells' windows.
+    first = int(CELL_OFFSET) - 8
+    detail = (images - blur).abs().sum(1, keepdim=True)[:, :, first:, first:]
+    cells = F.avg_pool2d(detail, 17, STRIDE)[:, 0, :h, :w]
     cells = cells / cells.mean((1, 2), keepdim=True).clamp(min=1e-6)
     return cells.clamp(max=5.0) ** power
 
@@ -214,6 +234,7 @@ def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: tor
     other cell, look-alike distractors included, is a negative and the target must also beat
     ``absent_cosine``; elsewhere the answer is "absent", so no cell may reach it. That is the
     rule the finder decides by: the best cell, if its similarity clears a threshold.
+    Returns the (B,) loss of each map.
     """
     xs, ys = cell_centres(*cosine.shape[-2:], cosine.dtype)
     near = torch.hypot(xs[None, None, :] - target_xy[:, 0, None, None],
@@ -222,7 +243,27 @@ def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: tor
     logits = temperature * torch.cat(
         [cosine.flatten(1), torch.full_like(cosine[:, 0, :1], absent_cosine)], 1)
     inside = logits.masked_fill(~answer, -math.inf)
-    return (torch.logsumexp(logits, 1) - torch.logsumexp(inside, 1)).mean()
+    return torch.logsumexp(logits, 1) - torch.logsumexp(inside, 1)
+
+
+def batch_negative_loss(search_x_f: torch.Tensor, features: torch.Tensor,
+                        shows_target: torch.Tensor, config: TrainConfig) -> torch.Tensor:
+    """Return :func:`finder_cell_loss` of every exemplar on the other pairs' search scenes.
+
+    ``search_x_f`` (B, C, h, w) and ``features`` (B, C) come from the same batch: feature i
+    matched against search j != i must say "absent", unless ``shows_target`` (B, B) says
+    that search j holds an object of exemplar i's identity (a distractor may be one).
+    """
+    cosine = torch.einsum('jcyx,ic->ijyx', F.normalize(search_x_f, dim=1),
+                          F.normalize(features, dim=1))
+    negatives = ~shows_target & ~torch.eye(len(features), dtype=torch.bool)
+    if not negatives.any():
+        return cosine.new_zeros(())
+    cosine = cosine[negatives]
+    return finder_cell_loss(cosine, cosine.new_zeros(len(cosine), 2),
+                            torch.zeros(len(cosine), dtype=torch.bool),
+                            config.finder_temperature, config.finder_radius_px,
+                            config.finder_absent_cosine).mean()
 
 
 def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
@@ -256,8 +297,12 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
         if finder_phase and config.finder_weight > 0:
             out['finder_ce'] = finder_cell_loss(
                 found['cosine'], batch.search_xy, present, config.finder_temperature,
-                config.finder_radius_px, config.finder_absent_cosine)
+                config.finder_radius_px, config.finder_absent_cosine).mean()
             out['loss'] = out['loss'] + config.finder_weight * out['finder_ce']
+        if finder_phase and config.finder_negative_weight > 0:
+            out['negative_ce'] = batch_negative_loss(found['x_f'], taught['feature'],
+                                                     batch.shows_target, config)
+            out['loss'] = out['loss'] + config.finder_negative_weight * out['negative_ce']
         out['loss'] = out['loss'] + config.presence_weight * F.binary_cross_entropy(
             found['presence'].clamp(1e-6, 1 - 1e-6), present.float())
         out['find_xy'] = found['target_xy']
@@ -331,11 +376,7 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
     for step in range(start, train_config.steps):
         for group in optimizer.param_groups:
             group['lr'] = learning_rate(train_config, step)
-        first = step * train_config.batch_size
-        source = next(g for end, g in phases if step < end)
-        batch = collate([source.pair(train_config.seed, i,
-                                     is_present(i, train_config.absent_every))
-                         for i in range(first, first + train_config.batch_size)])
+        batch = step_batch(phases, train_config, step)
         out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0],
                           finder_phase=step >= train_config.main_steps)
         optimizer.zero_grad(set_to_none=True)
@@ -363,7 +404,8 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
 def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
     """Return the loss and the batch accuracies of one step (in %)."""
     record = {'loss': float(out['loss'].detach()),
-              **{key: float(out[key].detach()) for key in ('direction', 'finder_ce')
+              **{key: float(out[key].detach()) for key in ('direction', 'finder_ce',
+                                                           'negative_ce')
                  if key in out},
               'teach_acc': 100.0 * hits(out['teach_xy'].detach().numpy(),
                                         batch.target_box).mean()}
