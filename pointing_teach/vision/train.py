@@ -70,7 +70,7 @@ BASELINES = {
 class TrainConfig:
     """Optimisation settings (Adam as in the paper; lr and its schedule are our choice)."""
 
-    steps: int = 8800  # all of them, the finder phase included
+    steps: int = 9600  # all of them, the finder phase included
     batch_size: int = 16
     lr: float = 1e-3
     final_lr_fraction: float = 0.05  # cosine decay to this fraction of lr
@@ -97,7 +97,7 @@ class TrainConfig:
     # target's cells from a look-alike's once the mean lands near the target; a cross-entropy
     # on the cosine map (finder_cell_loss) does, on the similarity the nodes match with, and
     # its "absent" class trains the not-here decision too.
-    finder_steps: int = 800
+    finder_steps: int = 1600
     finder_lr: float = 3e-4
     finder_warmup_steps: int = 50
     finder_weight: float = 0.5
@@ -106,7 +106,7 @@ class TrainConfig:
     finder_absent_cosine: float = 0.6
     # Every other search scene of the batch lacks this exemplar's target: B - 1 free absent
     # scenes per exemplar for the not-here decision (finder_cell_loss on each, this weight).
-    finder_negative_weight: float = 0.0
+    finder_negative_weight: float = 0.5
 
     def __post_init__(self) -> None:
         """Refuse a finder phase that leaves no main phase."""
