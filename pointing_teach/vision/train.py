@@ -173,9 +173,11 @@ def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int
 
 
 def box_blur(images: torch.Tensor, size: int) -> torch.Tensor:
-    """Return the mean over the ``size`` x ``size`` window of each pixel, the window clipped at
-    the borders (count_include_pad=False), as a row pass then a column pass: the same values
-    as one square pooling, at a fraction of its cost for these kernel sizes."""
+    """Return the mean over each pixel's ``size`` x ``size`` window, clipped at the borders.
+
+    A row pass then a column pass (count_include_pad=False): the values of one square pooling,
+    at a fraction of its cost for these kernel sizes.
+    """
     rows = F.avg_pool2d(images, (1, size), 1, (0, size // 2), count_include_pad=False)
     return F.avg_pool2d(rows, (size, 1), 1, (size // 2, 0), count_include_pad=False)
 
