@@ -25,7 +25,8 @@ The curriculum starts with exemplars holding the target alone (and the hand), wh
 saliency-weighted direction loss teaches the hand maps; distractors follow. The last
 ``finder_steps`` steps (the finder phase) restart the learning rate and add
 ``finder_weight * finder_cell_loss``, a cross-entropy on the cosine similarity map that the
-nodes match with.
+nodes match with, and ``finder_negative_weight * batch_negative_loss``, the same for each
+exemplar against the batch's other search scenes, where its object is absent.
 Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
 the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
 ``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
