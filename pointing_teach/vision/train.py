@@ -194,11 +194,12 @@ def image_saliency(images: torch.Tensor, shape: Tuple[int, int], power: float) -
     blur = images
     for _ in range(2):
         blur = box_blur(blur, 9)
-    # Every cell's 17 px window lies inside the image (the receptive field is wider), so
-    # one strided pooling from the first window's corner averages exactly the cells' windows.
-    first = int(CELL_OFFSET) - 8
+    # Every cell's window lies inside the image (the receptive field is wider), so one
+    # strided pooling from the first window's corner averages exactly the cells' windows.
+    window = 17
+    first = int(CELL_OFFSET) - window // 2
     detail = (images - blur).abs().sum(1, keepdim=True)[:, :, first:, first:]
-    cells = F.avg_pool2d(detail, 17, STRIDE)[:, 0, :h, :w]
+    cells = F.avg_pool2d(detail, window, STRIDE)[:, 0, :h, :w]
     cells = cells / cells.mean((1, 2), keepdim=True).clamp(min=1e-6)
     return cells.clamp(max=5.0) ** power
 
@@ -276,7 +277,7 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
     With ``focus_on_hand`` the direction loss is also weighted by p_h (held fixed): once
     exemplars hold distractors, their cells are salient too, and their confidently wrong
     directions would otherwise unlearn the hand's. ``finder_phase`` adds
-    :func:`finder_cell_loss`.
+    :func:`finder_cell_loss` and :func:`batch_negative_loss`.
     """
     side = float(batch.exemplar.shape[-1])
     taught = model.teach(batch.exemplar)
