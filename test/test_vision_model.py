@@ -98,9 +98,24 @@ def test_peak_soft_argmax_lands_on_the_stronger_of_two_objects() -> None:
     weights[0, 20, 20], weights[0, 20, 21] = 0.5, 0.2  # the stronger one, spread over 2 cells
     # The global soft-argmax lands between the two, on neither.
     assert soft_argmax(weights)[0].tolist() == pytest.approx([83.8, 83.0], abs=1e-4)
-    # Around the peak only: (20, 20) and (20, 21) weighted 5:2, the other object ignored.
+    # Around the peak only, the other object ignored: (20, 20) and (20, 21) weighted by the
+    # square roots of 0.5 and 0.2 (PEAK_POWER), or 5:2 at power 1.
+    share = 0.2 ** 0.5 / (0.5 ** 0.5 + 0.2 ** 0.5)
     assert peak_soft_argmax(weights)[0].tolist() == pytest.approx(
+        [4 * (20 + share) + 21.0, 4 * 20 + 21.0], abs=1e-4)
+    assert peak_soft_argmax(weights, power=1.0)[0].tolist() == pytest.approx(
         [4 * (20 + 2 / 7) + 21.0, 4 * 20 + 21.0], abs=1e-4)
+
+
+def test_peak_soft_argmax_counts_only_cells_within_the_radius() -> None:
+    weights = torch.zeros(1, 30, 30)
+    weights[0, 10, 10], weights[0, 10, 13] = 0.6, 0.4
+    # 3 cells off the peak: inside a radius of 3, outside a radius of 2.
+    assert peak_soft_argmax(weights, radius=2)[0].tolist() == pytest.approx(
+        [4 * 10 + 21.0, 4 * 10 + 21.0], abs=1e-4)
+    share = 0.4 ** 0.5 / (0.6 ** 0.5 + 0.4 ** 0.5)
+    assert peak_soft_argmax(weights, radius=3)[0].tolist() == pytest.approx(
+        [4 * (10 + 3 * share) + 21.0, 4 * 10 + 21.0], abs=1e-4)
 
 
 def test_native_size_gives_the_papers_30_by_30_map() -> None:

@@ -44,9 +44,12 @@ CELL_OFFSET = 21.0
 RECEPTIVE_FIELD = 42
 HEADS = ('pointing', 'fc', 'conv')
 ORIENTATION_HEADS = ('vector', 'free')
-# Cells around the attention peak that its location is averaged over: 5 (44 px across) placed
-# best on training-split pairs (docs/vision.md); 2 cut the object's own attention short.
-PEAK_RADIUS = 5
+# The location is the soft-argmax of the cells within PEAK_RADIUS of the attention peak,
+# weighted by the attention ** PEAK_POWER. Flattened so, the weights follow the object's whole
+# response rather than its strongest cell, which sits up to half a cell off the centre. 4 cells
+# and 0.5 placed best on training-split pairs (docs/vision.md).
+PEAK_RADIUS = 4
+PEAK_POWER = 0.5
 # Images in [0, 1] are centred and scaled to about unit spread before the first convolution.
 INPUT_MEAN = 0.5
 INPUT_SCALE = 4.0
@@ -135,12 +138,14 @@ def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
     return torch.stack([(weights.sum(1) * cols).sum(-1), (weights.sum(2) * rows).sum(-1)], -1)
 
 
-def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS) -> torch.Tensor:
-    """Return (B, 2) soft-argmax (pixels) of the cells within ``radius`` cells of the peak.
+def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS,
+                     power: float = PEAK_POWER) -> torch.Tensor:
+    """Return (B, 2) soft-argmax (pixels) of ``weights ** power`` near the peak of (B, h, w).
 
-    Where the attention is split between two objects the global soft-argmax lands between
-    them, on neither; around the peak it lands on the stronger one, with sub-cell precision.
-    Training keeps the global soft-argmax (differentiable everywhere, as the paper has it).
+    Only the cells within ``radius`` cells of the peak count. Where the attention is split
+    between two objects the global soft-argmax lands between them, on neither; around the
+    peak it lands on the stronger one, with sub-cell precision. Training keeps the global
+    soft-argmax (differentiable everywhere, as the paper has it).
     """
     h, w = weights.shape[-2:]
     peak = weights.flatten(1).argmax(1)
@@ -148,7 +153,7 @@ def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS) -> torch.
     cols = torch.arange(w, device=weights.device)[None, None, :]
     near = ((rows - (peak // w)[:, None, None]).abs() <= radius) & (
         (cols - (peak % w)[:, None, None]).abs() <= radius)
-    local = weights * near
+    local = weights.pow(power) * near
     return soft_argmax(local / local.sum((1, 2), keepdim=True))
 
 

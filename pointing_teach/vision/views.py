@@ -41,8 +41,10 @@ from pointing_teach.vision.model import peak_soft_argmax, soft_argmax, spatial_s
 
 MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
 # Sharpness of the softmax over the averaged cosine similarity: it only shapes the
-# sub-cell location around the peak and the global soft-argmax reported beside it.
-SIMILARITY_SHARPNESS = 100.0
+# sub-cell location around the peak (where the square root of the softmax weighs the cells,
+# as softmax(10 * similarity) would) and the global soft-argmax reported beside it. Placed
+# on training-split pairs (docs/vision.md).
+SIMILARITY_SHARPNESS = 20.0
 
 
 def check_views(views: int) -> int:
