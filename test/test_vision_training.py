@@ -29,9 +29,10 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, feature_size, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
-from pointing_teach.vision.train import (batch_negative_loss, beam_hits, box_blur,
-                                         calibrate_threshold, finder_cell_loss, image_saliency,
-                                         learning_rate, pointing_losses, train, TrainConfig)
+from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, beam_hits,
+                                         box_blur, calibrate_threshold, finder_cell_loss,
+                                         image_saliency, learning_rate, pointing_losses,
+                                         train, TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
@@ -115,6 +116,15 @@ def test_finder_cell_loss_rewards_similarity_at_the_target() -> None:
     assert loss(at_target, absent) > 7.0  # a cell clears the absent level: wrong for absent
     assert loss(elsewhere, present) == pytest.approx(
         math.log(31 + math.exp(16) + math.exp(8)) - math.log(9))
+
+
+def test_absent_cell_loss_is_the_finder_cell_loss_of_absent_maps() -> None:
+    cosine = torch.rand(5, 4, 8, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    anywhere = torch.rand(5, 2) * 40
+    general = finder_cell_loss(cosine, anywhere, torch.zeros(5, dtype=torch.bool), 16.0, 6.0,
+                               0.6)
+    assert torch.allclose(absent_cell_loss(cosine, 16.0, 0.6), general, atol=1e-5)
+    assert not torch.allclose(absent_cell_loss(cosine, 16.0, 0.3), general, atol=1e-3)
 
 
 def test_batch_negatives_are_the_other_pairs_search_scenes() -> None:

@@ -18,7 +18,8 @@ Images are (H, W, 3) uint8 RGB of any size >= the 42 px receptive field (a 640x4
 is fine); pixels use the continuous convention of :mod:`pointing_teach.vision.scenes`, at which
 (x, y) = (col + 0.5, row + 0.5) is the centre of a pixel. Maps (``attention``, ``modulation``,
 ``objectness``, ``response``) are at feature resolution (h, w) = (feature_size(H),
-feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see :meth:`cell_centres`.
+feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see
+:func:`pointing_teach.vision.model.cell_centres`.
 
 Objects must appear at the training scale (``PointingModel.scene.object_size_px``). Teach and
 find combine ``PointingModel.views`` mirrored views of each image (:mod:`.views`); a taught
@@ -36,7 +37,7 @@ import torch
 
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import to_tensor
-from pointing_teach.vision.model import CELL_OFFSET, ModelConfig, RECEPTIVE_FIELD, STRIDE
+from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import load_weights, scene_from_dict
@@ -115,11 +116,6 @@ class PointingModel:
         """Load ``path`` (None = the shipped weights); see :func:`weights_io.load_weights`."""
         return cls(*load_weights(path, expected), views=views)
 
-    @staticmethod
-    def cell_centres(h: int, w: int) -> Tuple[np.ndarray, np.ndarray]:
-        """Return (xs (w,), ys (h,)): the pixel centres of the feature-map columns and rows."""
-        return (np.arange(w) * STRIDE + CELL_OFFSET, np.arange(h) * STRIDE + CELL_OFFSET)
-
     def teach(self, image_rgb: np.ndarray) -> TeachResult:
         """Find the object the hand points at; return its location and feature."""
         check_image(image_rgb)
@@ -127,7 +123,7 @@ class PointingModel:
             out = teach_views(self.net, to_tensor([image_rgb]), self.views)
         attention = out['attention'][0].numpy()
         pixel = out['peak_xy'][0].numpy()
-        xs, ys = self.cell_centres(*attention.shape)
+        xs, ys = (centres.numpy() for centres in cell_centres(*attention.shape))
         near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
             CONFIDENCE_RADIUS_CELLS * STRIDE
         hand = out['hand_xy'][0].numpy()

@@ -250,6 +250,19 @@ def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: tor
     return torch.logsumexp(logits, 1) - torch.logsumexp(inside, 1)
 
 
+def absent_cell_loss(cosine: torch.Tensor, temperature: float,
+                     absent_cosine: float) -> torch.Tensor:
+    """Return the (B,) :func:`finder_cell_loss` of maps (B, h, w) that lack the target.
+
+    The same cross-entropy with "absent" as the answer, without the near-target mask that
+    only a present target needs (the batch negatives are 15 maps an exemplar).
+    """
+    absent = temperature * absent_cosine
+    logits = torch.cat([temperature * cosine.flatten(1),
+                        torch.full_like(cosine[:, 0, :1], absent)], 1)
+    return torch.logsumexp(logits, 1) - absent
+
+
 def batch_negative_loss(search_x_f: torch.Tensor, features: torch.Tensor,
                         shows_target: torch.Tensor, config: TrainConfig) -> torch.Tensor:
     """Return :func:`finder_cell_loss` of every exemplar on the other pairs' search scenes.
@@ -263,10 +276,7 @@ def batch_negative_loss(search_x_f: torch.Tensor, features: torch.Tensor,
     negatives = ~shows_target & ~torch.eye(len(features), dtype=torch.bool)
     if not negatives.any():
         return cosine.new_zeros(())
-    cosine = cosine[negatives]
-    return finder_cell_loss(cosine, cosine.new_zeros(len(cosine), 2),
-                            torch.zeros(len(cosine), dtype=torch.bool),
-                            config.finder_temperature, config.finder_radius_px,
+    return absent_cell_loss(cosine[negatives], config.finder_temperature,
                             config.finder_absent_cosine).mean()
 
 
