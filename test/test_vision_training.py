@@ -119,8 +119,9 @@ def test_finder_cell_loss_rewards_similarity_at_the_target() -> None:
 
 
 def test_absent_cell_loss_is_the_finder_cell_loss_of_absent_maps() -> None:
-    cosine = torch.rand(5, 4, 8, generator=torch.Generator().manual_seed(0)) * 2 - 1
-    anywhere = torch.rand(5, 2) * 40
+    seeded = torch.Generator().manual_seed(0)
+    cosine = torch.rand(5, 4, 8, generator=seeded) * 2 - 1
+    anywhere = torch.rand(5, 2, generator=seeded) * 40  # no target: its place must not count
     general = finder_cell_loss(cosine, anywhere, torch.zeros(5, dtype=torch.bool), 16.0, 6.0,
                                0.6)
     assert torch.allclose(absent_cell_loss(cosine, 16.0, 0.6), general, atol=1e-5)
