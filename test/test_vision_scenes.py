@@ -15,6 +15,7 @@
 """Emoji assets, their frozen splits, user folders and the deterministic scene generator."""
 
 import math
+from typing import Optional
 
 import cv2
 import numpy as np
@@ -26,9 +27,9 @@ from pointing_teach.vision.assets import (AssetError, HandSprite, identity_key, 
                                           load_object_sprites, read_font_pngs, Sprite)
 from pointing_teach.vision.data import collate
 from pointing_teach.vision.freeze_assets import build_lists
-from pointing_teach.vision.scenes import (box_centre, paste_sprite, rotated_hand,
-                                          rotated_hand_with_tip, SceneConfig, SceneGenerator,
-                                          unit)
+from pointing_teach.vision.scenes import (box_centre, paste_sprite, Recolouring, recolour,
+                                          rotated_hand, rotated_hand_with_tip, SceneConfig,
+                                          SceneGenerator, unit)
 
 needs_font = pytest.mark.skipif(not __import__('os').path.isfile(assets.FONT_PATH),
                                 reason='fonts-noto-color-emoji is not installed')
@@ -49,11 +50,14 @@ def arrow_hand(name: str = 'arrow') -> HandSprite:
     return HandSprite(name, rgba, 0.0)
 
 
-def synthetic_generator(config: SceneConfig = SceneConfig()) -> SceneGenerator:
+SQUARE_COLOURS = [(255, 0, 0), (0, 255, 0), (0, 0, 255), (255, 255, 0), (0, 255, 255)]
+
+
+def synthetic_generator(config: SceneConfig = SceneConfig(),
+                        recolouring: Optional[Recolouring] = None) -> SceneGenerator:
     """Return a generator over coloured squares and the arrow hand (no font needed)."""
-    objects = [Sprite('square %d' % i, square(c)) for i, c in enumerate(
-        [(255, 0, 0), (0, 255, 0), (0, 0, 255), (255, 255, 0), (0, 255, 255)])]
-    return SceneGenerator(objects, [arrow_hand()], config)
+    objects = [Sprite('square %d' % i, square(c)) for i, c in enumerate(SQUARE_COLOURS)]
+    return SceneGenerator(objects, [arrow_hand()], config, recolouring)
 
 
 def test_missing_font_names_the_package() -> None:
@@ -174,6 +178,31 @@ def test_search_scenes_name_the_objects_they_show() -> None:
             assert pair.target_name not in pair.search_names[1:]
 
 
+def test_recolour_turns_the_hue_and_scales_saturation_and_value_keeping_alpha() -> None:
+    red = square((255, 0, 0), 4)
+    red[0, 0, 3] = 7
+    assert recolour(red, None) is red
+    for look, colour in [((120.0, 1.0, 1.0), (0, 255, 0)), ((-120.0, 1.0, 1.0), (0, 0, 255)),
+                         ((0.0, 1.0, 0.5), (128, 0, 0)), ((0.0, 0.0, 1.0), (255, 255, 255)),
+                         ((0.0, 2.0, 1.5), (255, 0, 0))]:
+        out = recolour(red, look)
+        assert np.abs(out[:, :, :3].astype(int) - colour).max() <= 1, look
+        assert np.array_equal(out[:, :, 3], red[:, :, 3])
+
+
+def test_a_recoloured_target_keeps_its_look_in_both_images() -> None:
+    generator = synthetic_generator(recolouring=Recolouring(object_hue_deg=180.0, scale=0.0))
+    looks = set()
+    for index in range(12):
+        pair = generator.pair(7, index)
+        inside = [image[int(y), int(x)] for image, (x, y) in
+                  ((pair.exemplar, pair.target_xy), (pair.search, pair.search_xy))]
+        assert np.abs(inside[0].astype(int) - inside[1]).max() <= 1
+        looks.add(tuple(inside[0]))
+    assert not looks <= set(SQUARE_COLOURS), 'nothing was recoloured'
+    assert len(looks) == 12
+
+
 def test_a_batch_knows_which_search_shows_which_target() -> None:
     pairs = [synthetic_generator().pair(6, index, index % 2 == 0) for index in range(8)]
     shows = collate(pairs).shows_target
@@ -193,7 +222,7 @@ def test_distractors_stay_off_the_pointing_cone() -> None:
         drawn = generator.exemplar(rng)
         if drawn is None:
             continue
-        image, _, target_box, tip, angle, _ = drawn
+        image, _, _, target_box, tip, angle, _ = drawn
         allowed = generator.off_cone(tip, angle)
         assert not allowed(box_centre(target_box))
         # Every distractor square (a pure colour) sits outside the cone.

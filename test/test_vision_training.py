@@ -28,11 +28,11 @@ from pointing_teach.vision.data import collate
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, feature_size, ModelConfig
-from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
+from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, beam_hits,
                                          box_blur, calibrate_threshold, finder_cell_loss,
-                                         image_saliency, learning_rate, pointing_losses,
-                                         train, TrainConfig)
+                                         image_saliency, learning_rate, phase_generators,
+                                         pointing_losses, train, TrainConfig)
 from pointing_teach.vision.weights_io import save_weights
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
@@ -81,6 +81,19 @@ def test_short_training_beats_chance_by_a_wide_margin() -> None:
     centre = np.tile([[47.0, 47.0]], (200, 1))  # the best constant guess
     chance = hits(centre, batch.target_box).mean()
     assert accuracy > chance + 0.4, (accuracy, chance)
+
+
+def test_only_the_training_phases_recolour_their_sprites() -> None:
+    generator = easy_generator()
+    config = TrainConfig(curriculum=((10, (0, 0)),), recolouring=Recolouring(scale=0.5))
+    phases = phase_generators(generator, config)
+    assert [end for end, _ in phases] == [10, config.steps + 1]
+    assert all(g.recolouring == config.recolouring for _, g in phases)
+    assert phases[-1][1].config == generator.config and generator.recolouring is None
+    plain, recoloured = generator.pair(3, 0), phases[-1][1].pair(3, 0)
+    assert not np.array_equal(plain.exemplar, recoloured.exemplar)
+    unchanged = phase_generators(generator, TrainConfig(recolouring=None))[-1][1].pair(3, 0)
+    assert np.array_equal(plain.exemplar, unchanged.exemplar)
 
 
 def test_the_finder_phase_restarts_the_learning_rate() -> None:

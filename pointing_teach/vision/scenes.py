@@ -40,6 +40,7 @@ from pointing_teach.vision.assets import HandSprite, identity_key, Sprite
 
 Box = Tuple[float, float, float, float]
 Point = Tuple[float, float]
+Look = Tuple[float, float, float]  # (hue turn in degrees, saturation factor, value factor)
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,44 @@ class SceneConfig:
     gap_px: float = 3.0  # free space between any two boxes
     cone_half_angle_deg: float = 25.0  # no distractor centre this close to the pointing ray
     attempts: int = 200
+
+
+@dataclass(frozen=True)
+class Recolouring:
+    """Random sprite colours for training scenes, beyond the paper (docs/vision.md).
+
+    Each sprite of a pair gets its own look: a hue turn drawn uniformly in +-``object_hue_deg``
+    (objects) or +-``hand_hue_deg`` (hands), and saturation and value factors drawn uniformly
+    in [1 - ``scale``, 1 + ``scale``]; the target keeps its look in both images, so it stays
+    the same object. A generator without one draws no looks: its scenes, the fixed test sets
+    among them, do not depend on this class.
+    """
+
+    object_hue_deg: float = 45.0
+    hand_hue_deg: float = 15.0
+    scale: float = 0.25
+
+    def draw(self, rng: np.random.Generator, hue_deg: float) -> Look:
+        """Draw one look with hue turns up to ``hue_deg``."""
+        low, high = 1.0 - self.scale, 1.0 + self.scale
+        return (float(rng.uniform(-hue_deg, hue_deg)), float(rng.uniform(low, high)),
+                float(rng.uniform(low, high)))
+
+
+def recolour(rgba: np.ndarray, look: Optional[Look]) -> np.ndarray:
+    """Return (H, W, 4) uint8 ``rgba`` with its hue turned and saturation and value scaled.
+
+    None leaves the sprite as it is; alpha is never changed.
+    """
+    if look is None:
+        return rgba
+    turn, saturation, value = look
+    hsv = cv2.cvtColor(rgba[:, :, :3].astype(np.float32) / 255.0, cv2.COLOR_RGB2HSV)
+    hsv[:, :, 0] = (hsv[:, :, 0] + turn) % 360.0  # float HSV hue is in degrees
+    hsv[:, :, 1] = np.clip(hsv[:, :, 1] * saturation, 0.0, 1.0)
+    hsv[:, :, 2] = np.clip(hsv[:, :, 2] * value, 0.0, 1.0)
+    rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB) * 255.0 + 0.5
+    return np.dstack([np.clip(rgb, 0, 255).astype(np.uint8), rgba[:, :, 3]])
 
 
 @dataclass
@@ -190,25 +229,39 @@ class SceneGenerator:
     """Deterministic pointing scenes from object and hand sprites (see the module docstring)."""
 
     def __init__(self, objects: Sequence[Sprite], hands: Sequence[HandSprite],
-                 config: SceneConfig = SceneConfig()) -> None:
+                 config: SceneConfig = SceneConfig(),
+                 recolouring: Optional[Recolouring] = None) -> None:
         """Keep the sprites; at least two objects (a target and a distractor) are needed."""
         if len(objects) < 2 or not hands:
             raise ValueError('a scene needs at least two object sprites and one hand sprite')
         self.objects = list(objects)
         self.hands = list(hands)
         self.config = config
+        self.recolouring = recolouring
         self.identities = [identity_key(s.name) for s in self.objects]
 
+    def draw_look(self, rng: np.random.Generator, hand: bool = False) -> Optional[Look]:
+        """Draw a sprite's look, or None (and nothing from ``rng``) without recolouring."""
+        if self.recolouring is None:
+            return None
+        r = self.recolouring
+        return r.draw(rng, r.hand_hue_deg if hand else r.object_hue_deg)
+
     def pick_objects(self, rng: np.random.Generator, count: int,
-                     exclude: str) -> List[Tuple[int, np.ndarray]]:
-        """Return ``count`` (index, resized rgba) objects whose identity is not ``exclude``."""
+                     exclude: str) -> List[Tuple[int, np.ndarray, Optional[Look]]]:
+        """Return ``count`` (index, resized rgba, look) objects whose identity isn't ``exclude``.
+
+        The rgba is recoloured with the look already.
+        """
         chosen = []
         while len(chosen) < count:
             index = int(rng.integers(len(self.objects)))
             if self.identities[index] != exclude:
                 size = int(rng.integers(self.config.object_size_px[0],
                                         self.config.object_size_px[1] + 1))
-                chosen.append((index, resize_longer(self.objects[index].rgba, size)))
+                look = self.draw_look(rng)
+                chosen.append((index, recolour(resize_longer(self.objects[index].rgba, size),
+                                               look), look))
         return chosen
 
     def free_centre(self, rng: np.random.Generator, shape: Tuple[int, int], taken: List[Box],
@@ -234,6 +287,7 @@ class SceneGenerator:
         w, h = c.image_size
         hand = self.hands[int(rng.integers(len(self.hands)))]
         size = int(rng.integers(c.hand_size_px[0], c.hand_size_px[1] + 1))
+        look = self.draw_look(rng, hand=True)
         target = np.array(box_centre(target_box))
         for _ in range(c.attempts):
             angle = float(rng.uniform(-180, 180))
@@ -241,6 +295,7 @@ class SceneGenerator:
             if not (0 <= tip_xy[0] <= w and 0 <= tip_xy[1] <= h):
                 continue  # cheap rejection before rotating the sprite
             rgba, tip = rotated_hand_with_tip(hand, angle, size)
+            rgba = recolour(rgba, look)
             centre = tip_xy - tip + np.array(rgba.shape[1::-1]) / 2
             ys, xs = np.nonzero(rgba[:, :, 3] > 0)
             origin = np.round(centre - np.array(rgba.shape[1::-1]) / 2)
@@ -262,10 +317,13 @@ class SceneGenerator:
         return allowed
 
     def exemplar(self, rng: np.random.Generator) -> Optional[Tuple]:
-        """Draw an exemplar: (image, target index, box, fingertip, angle, hand box) or None."""
+        """Draw an exemplar, or None if the objects did not fit.
+
+        Returns (image, target index, target look, target box, fingertip, angle, hand box).
+        """
         c = self.config
         image = backdrop(rng, c.image_size)
-        target_index, target_rgba = self.pick_objects(rng, 1, exclude='')[0]
+        target_index, target_rgba, target_look = self.pick_objects(rng, 1, exclude='')[0]
         target_box = self.free_centre(rng, target_rgba.shape[:2], [])
         placed = None if target_box is None else self.place_hand(rng, target_box)
         if placed is None:
@@ -273,7 +331,7 @@ class SceneGenerator:
         hand_rgba, hand_centre, hand_box, tip_xy, angle = placed
         taken = [target_box, hand_box]
         count = int(rng.integers(c.distractors[0], c.distractors[1] + 1))
-        for _, rgba in self.pick_objects(rng, count, self.identities[target_index]):
+        for _, rgba, _ in self.pick_objects(rng, count, self.identities[target_index]):
             box = self.free_centre(rng, rgba.shape[:2], taken, self.off_cone(tip_xy, angle))
             if box is None:
                 return None
@@ -281,9 +339,9 @@ class SceneGenerator:
             paste_sprite(image, rgba, box_centre(box))
         paste_sprite(image, target_rgba, box_centre(target_box))
         paste_sprite(image, hand_rgba, hand_centre)
-        return image, target_index, target_box, tip_xy, angle, hand_box
+        return image, target_index, target_look, target_box, tip_xy, angle, hand_box
 
-    def search(self, rng: np.random.Generator, target_index: int,
+    def search(self, rng: np.random.Generator, target_index: int, target_look: Optional[Look],
                present: bool) -> Optional[Tuple[np.ndarray, Optional[Box], Tuple[str, ...]]]:
         """Draw a search scene: (image, target box or None, object names), or None.
 
@@ -296,14 +354,14 @@ class SceneGenerator:
         names = [self.objects[target_index].name] if present else []
         if present:
             size = int(rng.integers(c.object_size_px[0], c.object_size_px[1] + 1))
-            rgba = resize_longer(self.objects[target_index].rgba, size)
+            rgba = recolour(resize_longer(self.objects[target_index].rgba, size), target_look)
             target_box = self.free_centre(rng, rgba.shape[:2], taken)
             if target_box is None:
                 return None
             taken.append(target_box)
             paste_sprite(image, rgba, box_centre(target_box))
         count = int(rng.integers(c.search_distractors[0], c.search_distractors[1] + 1))
-        for index, rgba in self.pick_objects(rng, count, self.identities[target_index]):
+        for index, rgba, _ in self.pick_objects(rng, count, self.identities[target_index]):
             box = self.free_centre(rng, rgba.shape[:2], taken)
             if box is None:
                 return None
@@ -320,8 +378,8 @@ class SceneGenerator:
             drawn = self.exemplar(rng)
             if drawn is None:
                 continue
-            image, target_index, target_box, tip_xy, angle, hand_box = drawn
-            found = self.search(rng, target_index, present)
+            image, target_index, target_look, target_box, tip_xy, angle, hand_box = drawn
+            found = self.search(rng, target_index, target_look, present)
             if found is not None:
                 break
         else:

@@ -21,6 +21,8 @@ resumed run sees exactly the data an uninterrupted one would), and minimises
         + direction + hand        (pointing_losses)
 
 with coordinates in units of the image side. Only target locations supervise: no hand labels.
+Every sprite of a training pair is recoloured (``TrainConfig.recolouring``); the scenes that
+calibrate the presence threshold keep the sprites' own colours.
 The curriculum starts with exemplars holding the target alone (and the hand), where the
 saliency-weighted direction loss teaches the hand maps; distractors follow. The last
 ``finder_steps`` steps (the finder phase) restart the learning rate and add
@@ -53,7 +55,7 @@ from pointing_teach.vision.figures import plot_curves
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
-from pointing_teach.vision.scenes import SceneConfig, SceneGenerator
+from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
 
@@ -108,6 +110,10 @@ class TrainConfig:
     # Every other search scene of the batch lacks this exemplar's target: B - 1 free absent
     # scenes per exemplar for the not-here decision (finder_cell_loss on each, this weight).
     finder_negative_weight: float = 0.5
+    # New colours for every sprite of a training pair (scenes.Recolouring): 1,184 object
+    # identities and 25 hands are few looks to learn objectness and hands from; the
+    # validation and calibration scenes keep the sprites' own colours, as the test sets do.
+    recolouring: Optional[Recolouring] = Recolouring()
 
     def __post_init__(self) -> None:
         """Refuse a finder phase that leaves no main phase."""
@@ -123,10 +129,15 @@ class TrainConfig:
 
 def phase_generators(generator: SceneGenerator,
                      config: TrainConfig) -> List[Tuple[int, SceneGenerator]]:
-    """Return [(before step, generator)] for the curriculum, ending with ``generator`` itself."""
-    phases = [(end, SceneGenerator(generator.objects, generator.hands, dataclasses.replace(
-        generator.config, distractors=distractors))) for end, distractors in config.curriculum]
-    return phases + [(config.steps + 1, generator)]
+    """Return [(before step, generator)]: the curriculum's, then ``generator``'s own scenes.
+
+    All of them recolour their sprites with ``config.recolouring``.
+    """
+    scenes = [dataclasses.replace(generator.config, distractors=distractors)
+              for _, distractors in config.curriculum] + [generator.config]
+    ends = [end for end, _ in config.curriculum] + [config.steps + 1]
+    return [(end, SceneGenerator(generator.objects, generator.hands, scene, config.recolouring))
+            for end, scene in zip(ends, scenes)]
 
 
 def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
