@@ -295,7 +295,6 @@ class SceneGenerator:
             if not (0 <= tip_xy[0] <= w and 0 <= tip_xy[1] <= h):
                 continue  # cheap rejection before rotating the sprite
             rgba, tip = rotated_hand_with_tip(hand, angle, size)
-            rgba = recolour(rgba, look)
             centre = tip_xy - tip + np.array(rgba.shape[1::-1]) / 2
             ys, xs = np.nonzero(rgba[:, :, 3] > 0)
             origin = np.round(centre - np.array(rgba.shape[1::-1]) / 2)
@@ -303,7 +302,8 @@ class SceneGenerator:
                    origin[0] + xs.max() + 1, origin[1] + ys.max() + 1)
             inside = box[0] >= 0 and box[1] >= 0 and box[2] <= w and box[3] <= h
             if inside and boxes_clear(box, [target_box], c.gap_px):
-                return rgba, (float(centre[0]), float(centre[1])), box, tip_xy, angle
+                return (recolour(rgba, look), (float(centre[0]), float(centre[1])), box, tip_xy,
+                        angle)
         return None
 
     def off_cone(self, tip_xy: np.ndarray, angle: float) -> Callable[[Point], bool]:
