@@ -21,7 +21,10 @@ test checks that a round runs every step over ROS and reports what really happen
 import json
 import math
 
+import rclpy
+
 from pointing_teach.nodes import demo
+from pointing_teach.robot.calibration import BoardSpec, CalibrationError, find_board_corners
 
 
 def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
@@ -44,6 +47,33 @@ def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
         assert not r['picked_right'] or r['picked'] == r['target']
     assert (tmp_path / 'out' / 'state' / 'calibration.yaml').is_file()
     assert not (tmp_path / 'ros_home' / 'pointing_teach' / 'calibration.yaml').exists()
+
+
+def shows_board(rgb) -> bool:
+    """Whether the default chessboard, the one the simulated cell lays down, is in the image."""
+    try:
+        find_board_corners(rgb, BoardSpec())
+    except CalibrationError:
+        return False
+    return True
+
+
+def test_a_fresh_frame_reaches_every_node_that_works_on_the_latest_image(tmp_path):
+    rclpy.init(args=[])
+    cell = None
+    try:
+        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05)
+        names = sorted(node.get_name() for node in cell.viewers)
+        assert names == ['calibration', 'finder', 'localizer']
+        for shown in (True, False, True, False):
+            cell.call('sim/show_board', shown)
+            cell.fresh_frame()
+            assert [shows_board(node.latest.get(5.0).rgb) for node in cell.viewers] == [
+                shown] * 3
+    finally:
+        if cell is not None:
+            cell.close()
+        rclpy.try_shutdown()
 
 
 def test_short_names_drop_the_code_points():

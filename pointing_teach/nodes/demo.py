@@ -107,7 +107,9 @@ class Demo:
         except WeightsError as error:
             raise StartupError(str(error)) from None
         self.nodes = build_cell(model=model, overrides=overrides)
-        self.sim, self.localizer, self.finder = self.nodes[0], self.nodes[2], self.nodes[3]
+        self.sim = self.nodes[0]
+        # The nodes that work on "the latest image": localizer, finder, calibration.
+        self.viewers = self.nodes[2:5]
         self.client = rclpy.create_node('demo')
         self.executor = MultiThreadedExecutor(num_threads=8)
         for node in self.nodes + [self.client]:
@@ -146,14 +148,16 @@ class Demo:
             self.client.destroy_client(client)
 
     def fresh_frame(self) -> None:
-        """Wait until both model nodes hold a frame rendered after this call."""
-        seen = [node.latest.received_at for node in (self.localizer, self.finder)]
-        start = self.sim.frames_published
+        """Wait until every node that uses the latest image holds a frame rendered after now.
+
+        sim_cell stamps a frame when it reads the world, so a later stamp shows every change
+        made before this call.
+        """
+        since = self.sim.get_clock().now()
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
-            if self.sim.frames_published >= start + 2 and all(
-                    node.latest.received_at != before
-                    for node, before in zip((self.localizer, self.finder), seen)):
+            if all(node.latest.stamp is not None and node.latest.stamp >= since
+                   for node in self.viewers):
                 return
             time.sleep(0.01)
         raise RuntimeError('the simulated camera stopped publishing')

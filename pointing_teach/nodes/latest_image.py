@@ -85,6 +85,12 @@ class LatestImage:
         with self._lock:
             return self._received
 
+    @property
+    def stamp(self) -> Optional[Time]:
+        """The header stamp of the newest frame (None before the first)."""
+        with self._lock:
+            return None if self._msg is None else Time.from_msg(self._msg.header.stamp)
+
     def get(self, max_age_s: float) -> StampedImage:
         """Return the newest frame in RGB, or raise NoImage if none or older than max_age_s."""
         with self._lock:

@@ -108,9 +108,11 @@ class SimCellNode(Node):
         return link
 
     def _publish(self) -> None:
-        rgb = self.world.render()
-        msg = array_to_image(rgb, 'rgb8')
-        msg.header.stamp = self.get_clock().now().to_msg()
+        # Stamped when the world is read, as a camera stamps its exposure: a frame stamped
+        # after a change to the world (sim/show_board, sim/shuffle) shows it.
+        stamp = self.get_clock().now().to_msg()
+        msg = array_to_image(self.world.render(), 'rgb8')
+        msg.header.stamp = stamp
         msg.header.frame_id = self._frame_id
         self._publisher.publish(msg)
         self.frames_published += 1
