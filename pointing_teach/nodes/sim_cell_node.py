@@ -95,7 +95,6 @@ class SimCellNode(Node):
         self.create_service(SetBool, 'sim/show_board', self._show_board,
                             callback_group=services)
         self.create_service(Trigger, 'sim/truth', self._truth, callback_group=services)
-        self.frames_published = 0
         self.get_logger().info('simulated cell up: camera on %s, emulated Magician on %s' % (
             self._publisher.topic_name, self.port))
 
@@ -115,7 +114,6 @@ class SimCellNode(Node):
         msg.header.stamp = stamp
         msg.header.frame_id = self._frame_id
         self._publisher.publish(msg)
-        self.frames_published += 1
 
     def _point_at(self, request: Trigger.Request, response: Trigger.Response):
         try:
