@@ -24,7 +24,8 @@ import torch.nn.functional as F
 
 from pointing_teach.vision import evaluate, train as train_cli
 from pointing_teach.vision.assets import HandSprite, Sprite
-from pointing_teach.vision.data import collate
+from pointing_teach.vision.colours import colour_histograms
+from pointing_teach.vision.data import collate, to_tensor
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, feature_size, ModelConfig
@@ -178,10 +179,13 @@ def tiny_weights(tmp_path) -> str:
 @pytest.mark.parametrize('views', [1, 2])
 def test_inference_api_on_camera_frames(tiny_weights, views) -> None:
     model = PointingModel.load(tiny_weights, views=views)
-    assert len(model.weights_sha256) == 64 and model.feature_dim == 64 * views
+    # The network's 64 values per view, then the 4 x 4 x 4 bins of the colour histogram.
+    assert len(model.weights_sha256) == 64 and model.feature_dim == 64 * views + 64
     frame = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
     taught = model.teach(frame)
-    assert taught.feature.shape == (64 * views,) and taught.feature.dtype == np.float32
+    assert taught.feature.shape == (64 * views + 64,) and taught.feature.dtype == np.float32
+    assert taught.feature[-64:] == pytest.approx(colour_histograms(
+        to_tensor([frame]), torch.tensor([[taught.pixel]]))[0, 0].numpy(), abs=1e-6)
     assert taught.attention.shape == taught.modulation.shape == taught.objectness.shape == (
         110, 150)
     assert 0.0 <= taught.confidence <= 1.0
@@ -230,6 +234,9 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == (
         'train: error: --finder-steps: the finder phase (100 steps) must be shorter than the '
         '100 steps of the whole run\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--colour-weight', '-1']) == 1
+    assert capsys.readouterr().err == (
+        'train: error: --colour-weight must be a finite number >= 0, not -1.0\n')
 
 
 def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:

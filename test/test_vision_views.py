@@ -12,18 +12,19 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Mirrored views at inference: geometry, the one-view case, feature layout, weights files."""
+"""Teach and find at inference: mirrored views, candidates and colours, weights files."""
 
 import numpy as np
 import pytest
 import torch
 
+from pointing_teach.vision.colours import BINS as COLOUR_BINS, colour_histograms
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.views import (check_views, find_views, mirrored, MIRRORS,
-                                         symmetric_crop, teach_views, unmirrored)
+from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, mirrored,
+                                         MIRRORS, symmetric_crop, teach_views, unmirrored)
 from pointing_teach.vision.weights_io import save_weights
 
 TINY = ModelConfig(width=0.0625, min_channels=4)
@@ -88,16 +89,56 @@ def test_a_feature_taken_from_the_search_image_is_found_where_it_was_taken(views
         [col * STRIDE + CELL_OFFSET, row * STRIDE + CELL_OFFSET], abs=STRIDE / 2)
 
 
-def test_weights_carry_their_views_and_older_files_read_as_one(tmp_path) -> None:
+def test_weights_carry_their_matching_rule_and_older_files_read_as_one_view_without_colours(
+        tmp_path) -> None:
     net = build_model(TINY).eval()
     two = str(tmp_path / 'two.pt')
-    save_weights(two, net, SceneConfig(), 0.5, {}, views=2)
+    save_weights(two, net, SceneConfig(), 0.5, {}, views=2, colour_weight=0.6)
     model = PointingModel.load(two)
-    assert model.views == 2 and model.feature_dim == 2 * net.feature_dim
-    assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim
+    assert model.views == 2 and model.colour_weight == 0.6
+    assert model.feature_dim == 2 * net.feature_dim + COLOUR_BINS ** 3
+    assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim + COLOUR_BINS ** 3
     older = str(tmp_path / 'older.pt')
     save_weights(older, net, SceneConfig(), 0.5, {})
     stored = torch.load(older, weights_only=True)
-    del stored['views']
+    del stored['views'], stored['colour_weight']
     torch.save(stored, older)
-    assert PointingModel.load(older).views == 1
+    model = PointingModel.load(older)
+    assert model.views == 1 and model.colour_weight == 0.0
+
+
+def test_candidates_are_the_best_separated_local_maxima() -> None:
+    similarity = torch.zeros(1, 12, 12)
+    similarity[0, 2, 2], similarity[0, 2, 4] = 0.9, 0.8  # 0.8 lies within 3 cells of 0.9
+    similarity[0, 9, 9], similarity[0, 2, 9] = 0.7, 0.5
+    values, cells = candidate_peaks(similarity, count=3, separation=3)
+    assert values[0].tolist() == pytest.approx([0.9, 0.7, 0.5])
+    assert cells[0].tolist() == [2 * 12 + 2, 9 * 12 + 9, 2 * 12 + 9]
+    values, _ = candidate_peaks(torch.arange(25.0).view(1, 5, 5), count=2)
+    assert values[0].tolist() == [24.0, float('-inf')]  # a ramp has one maximum
+
+
+def two_squares(first: tuple, second: tuple) -> torch.Tensor:
+    """A grey 98 x 158 image with 24 px squares of two colours, centred on (30, 30), (120, 30)."""
+    image = torch.full((1, 3, 98, 158), 0.5)
+    image[0, :, 18:42, 18:42] = torch.tensor(first)[:, None, None]
+    image[0, :, 18:42, 108:132] = torch.tensor(second)[:, None, None]
+    return image
+
+
+def test_colours_move_the_answer_to_the_candidate_of_the_taught_colour() -> None:
+    torch.manual_seed(2)
+    net = build_model(TINY).eval()
+    image = two_squares((0.9, 0.1, 0.1), (0.1, 0.2, 0.9))
+    with torch.inference_mode():
+        # The network's feature of the red square, the colours of the blue one.
+        feature = net.backbone(symmetric_crop(image))[:, :, 2, 2]
+        blue = colour_histograms(image, torch.tensor([[[120.0, 30.0]]]))[:, 0]
+        plain = find_views(net, image, feature, 1, blue, colour_weight=0.0)
+        coloured = find_views(net, image, feature, 1, blue, colour_weight=10.0)
+        _, cells = candidate_peaks(plain['response'])
+        # Its colours match fully: the blue square's score is (its similarity + 10) / 11.
+        expected = net.presence_of((plain['response'].flatten(1)[:, cells[0, 1]] + 10.0) / 11)
+    assert plain['peak_xy'][0].tolist() == pytest.approx([30.0, 30.0], abs=8.0)
+    assert coloured['peak_xy'][0].tolist() == pytest.approx([120.0, 30.0], abs=8.0)
+    assert float(coloured['presence'][0]) == pytest.approx(float(expected[0]), abs=1e-4)

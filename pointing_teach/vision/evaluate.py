@@ -34,7 +34,7 @@ from pointing_teach.vision.data import collate, font_generator, TEST_SAMPLES, TE
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator, ScenePair
-from pointing_teach.vision.views import find_views, teach_views
+from pointing_teach.vision.views import teach_then_find
 from pointing_teach.vision.weights_io import load_weights, scene_from_dict, WeightsError
 
 PAPER = {'localization': {'fc': 11.72, 'conv': 41.41, 'proposed': 96.88},
@@ -45,25 +45,27 @@ FIGURE_SAMPLES = 3
 
 
 def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
-            batch_size: int = 50) -> Dict[str, np.ndarray]:
+            colour_weight: float = 0.0, batch_size: int = 50) -> Dict[str, np.ndarray]:
     """Return teach_xy (N, 2) and, for the pointing head, find_xy (N, 2) and presence (N,).
 
     The points are located around the attention peak (what the nodes use); ``*_soft_xy`` are
     the paper's global soft-argmax, reported alongside. The pointing head teaches and finds
-    on ``views`` mirrored views, as the nodes do.
+    on ``views`` mirrored views with colours weighed in by ``colour_weight``, as the nodes do.
     """
     parts: Dict[str, List[np.ndarray]] = {}
     pointing = net.config.head == 'pointing'
     with torch.inference_mode():
         for first in range(0, len(pairs), batch_size):
             batch = collate(pairs[first:first + batch_size])
-            taught = teach_views(net, batch.exemplar, views) if pointing \
-                else net.teach(batch.exemplar)
+            if pointing:
+                taught, found = teach_then_find(net, batch.exemplar, batch.search, views,
+                                                colour_weight)
+            else:
+                taught, found = net.teach(batch.exemplar), None
             out = {'teach_xy': taught['peak_xy'], 'teach_soft_xy': taught['target_xy']}
             if 'hand_xy' in taught:
                 out.update(hand_xy=taught['hand_xy'], p_o=taught['p_o'])
-            if 'feature' in taught:
-                found = find_views(net, batch.search, taught['feature'], views)
+            if found is not None:
                 out.update(find_xy=found['peak_xy'], find_soft_xy=found['target_xy'],
                            presence=found['presence'])
             for key, value in out.items():
@@ -92,9 +94,9 @@ def percent(flags: np.ndarray) -> float:
 
 
 def score(net: torch.nn.Module, present: Sequence[ScenePair], absent: Sequence[ScenePair],
-          threshold: float, views: int = 1) -> Dict[str, float]:
+          threshold: float, views: int = 1, colour_weight: float = 0.0) -> Dict[str, float]:
     """Return the accuracies (%) of one network on the present (and absent) test pairs."""
-    out = predict(net, present, views)
+    out = predict(net, present, views, colour_weight)
     boxes = np.array([p.target_box for p in present])
     result = {'localization': percent(hits(out['teach_xy'], boxes)),
               'localization_soft': percent(hits(out['teach_soft_xy'], boxes))}
@@ -103,7 +105,7 @@ def score(net: torch.nn.Module, present: Sequence[ScenePair], absent: Sequence[S
         located = hits(out['find_xy'], search_boxes)
         result['siamese_soft'] = percent(hits(out['find_soft_xy'], search_boxes))
         found = out['presence'] >= threshold
-        rejected = predict(net, absent, views)['presence'] < threshold
+        rejected = predict(net, absent, views, colour_weight)['presence'] < threshold
         result.update(siamese=percent(located), present=percent(found),
                       present_and_located=percent(found & located), absent=percent(rejected))
     if 'hand_xy' in out:
@@ -161,7 +163,7 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
     generator = test_generator(args, scene_from_dict(info['scene']))
     present = test_pairs(generator, True, args.samples)
     absent = test_pairs(generator, False, args.samples)
-    mine = score(net, present, absent, info['threshold'], info['views'])
+    mine = score(net, present, absent, info['threshold'], info['views'], info['colour_weight'])
     results = {'localization': {'proposed': mine['localization'], 'fc': None, 'conv': None},
                'siamese': {'with_modulation': mine['siamese'], 'without_modulation': None},
                'presence': {'threshold': info['threshold'], 'present': mine['present'],
@@ -171,7 +173,7 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
                'soft_argmax': {'localization': mine['localization_soft'],
                                'siamese': mine['siamese_soft']},
                'samples': len(present), 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
-               'views': info['views'],
+               'views': info['views'], 'colour_weight': info['colour_weight'],
                'paper': PAPER,
                'test_set': 'held-out objects and hands' if args.objects is None
                else 'user folders %s, %s' % (args.objects, args.hands)}
@@ -180,10 +182,12 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
         if os.path.isfile(path):
             baseline, baseline_info = load_weights(path)
             results[section][key] = score(baseline, present, absent, baseline_info['threshold'],
-                                          baseline_info['views'])[section]
+                                          baseline_info['views'],
+                                          baseline_info['colour_weight'])[section]
             results.setdefault('baseline_sha256', {})[name] = baseline_info['sha256']
     if args.figure:
-        write_png(args.figure, sample_figure(net, present[:FIGURE_SAMPLES], info['views']))
+        write_png(args.figure, sample_figure(net, present[:FIGURE_SAMPLES], info['views'],
+                                             info['colour_weight']))
     return results
 
 
@@ -209,9 +213,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
               'within 15 deg %.2f%%' % (results['hand']['hand_located'],
                                         results['hand']['direction_within_15deg']))
-    print('%d test pairs (%s), %d views, weights sha256 %s'
+    print('%d test pairs (%s), %d views, colour weight %g, weights sha256 %s'
           % (results['samples'], results['test_set'], results['views'],
-             results['weights_sha256']))
+             results['colour_weight'], results['weights_sha256']))
     if args.json:
         with open(args.json, 'w') as stream:
             json.dump(results, stream, indent=1)

@@ -23,7 +23,7 @@ import torch
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import collate
 from pointing_teach.vision.scenes import ScenePair
-from pointing_teach.vision.views import find_views, teach_views
+from pointing_teach.vision.views import teach_then_find
 
 WHITE = (255, 255, 255)
 COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14)]
@@ -101,17 +101,18 @@ def mark(image: np.ndarray, xy: Sequence[float], colour: Tuple[int, int, int]) -
     cv2.drawMarker(image, centre, colour, cv2.MARKER_CROSS, 9, 2)
 
 
-def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1) -> np.ndarray:
+def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
+                  colour_weight: float = 0.0) -> np.ndarray:
     """Return the paper-style figure: per pair exemplar, x_o, x_m, x_o*, search, response.
 
     Green boxes are the truth, red crosses the predictions; the yellow cross is the soft hand
     position with its soft orientation. x_o and x_m are those of the image itself, x_o* and
-    the response those combined over ``views`` mirrored views.
+    the response those combined over ``views`` mirrored views; the search's cross is the
+    finder's answer, with colours weighed in by ``colour_weight`` (:mod:`.views`).
     """
     batch = collate(pairs)
     with torch.inference_mode():
-        taught = teach_views(net, batch.exemplar, views)
-        found = find_views(net, batch.search, taught['feature'], views)
+        taught, found = teach_then_find(net, batch.exemplar, batch.search, views, colour_weight)
     rows = []
     for index, pair in enumerate(pairs):
         shape = pair.exemplar.shape[:2]

@@ -23,7 +23,8 @@ feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see
 
 Objects must appear at the training scale (``PointingModel.scene.object_size_px``). Teach and
 find combine ``PointingModel.views`` mirrored views of each image (:mod:`.views`); a taught
-feature holds one vector per view.
+feature holds one vector per view, then the object's colour histogram (:mod:`.colours`), which
+find weighs in by the weights file's ``colour_weight``.
 A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
@@ -36,6 +37,7 @@ import numpy as np
 import torch
 
 from pointing_teach.vision.beams import circular_mean_deg
+from pointing_teach.vision.colours import BINS as COLOUR_BINS
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
@@ -54,7 +56,7 @@ class TeachResult:
 
     pixel: Tuple[float, float]
     confidence: float
-    feature: np.ndarray  # (views * D,) float32: the object's feature f of each view
+    feature: np.ndarray  # (views * D + 64,) float32: f of each view, then the colour histogram
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
     attention: np.ndarray  # x_o*, combined over the views
@@ -103,9 +105,11 @@ class PointingModel:
         self.scene: SceneConfig = scene_from_dict(info['scene'])
         self.threshold = float(info['threshold'])
         self.views = check_views(int(info['views']) if views is None else views)
+        self.colour_weight = float(info['colour_weight'])
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
-        self.feature_dim = self.views * int(net.feature_dim)
+        self.network_dim = self.views * int(net.feature_dim)
+        self.feature_dim = self.network_dim + COLOUR_BINS ** 3
         self.input_scale = {'native_size': self.scene.image_size,
                             'object_size_px': self.scene.object_size_px,
                             'hand_size_px': self.scene.hand_size_px}
@@ -130,7 +134,7 @@ class PointingModel:
         return TeachResult(
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
-            feature=out['feature'][0].numpy().astype(np.float32),
+            feature=torch.cat([out['feature'][0], out['colour'][0]]).numpy().astype(np.float32),
             hand_pixel=(float(hand[0]), float(hand[1])),
             hand_angle_deg=float(circular_mean_deg(out['p_o'][0].numpy())),
             attention=attention, modulation=out['x_m'][0].numpy(),
@@ -143,9 +147,10 @@ class PointingModel:
         if feature.shape != (self.feature_dim,):
             raise ValueError('expected a feature of shape (%d,), got %s'
                              % (self.feature_dim, feature.shape))
+        vector = torch.from_numpy(feature)[None]
         with torch.inference_mode():
-            out = find_views(self.net, to_tensor([image_rgb]), torch.from_numpy(feature)[None],
-                             self.views)
+            out = find_views(self.net, to_tensor([image_rgb]), vector[:, :self.network_dim],
+                             self.views, vector[:, self.network_dim:], self.colour_weight)
         pixel = out['peak_xy'][0].numpy()
         confidence = float(out['presence'][0])
         return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,

@@ -139,16 +139,19 @@ def soft_argmax(weights: torch.Tensor) -> torch.Tensor:
 
 
 def peak_soft_argmax(weights: torch.Tensor, radius: int = PEAK_RADIUS,
-                     power: float = PEAK_POWER) -> torch.Tensor:
+                     power: float = PEAK_POWER, peak: Optional[torch.Tensor] = None
+                     ) -> torch.Tensor:
     """Return (B, 2) soft-argmax (pixels) of ``weights ** power`` near the peak of (B, h, w).
 
     Only the cells within ``radius`` cells of the peak count. Where the attention is split
     between two objects the global soft-argmax lands between them, on neither; around the
     peak it lands on the stronger one, with sub-cell precision. Training keeps the global
-    soft-argmax (differentiable everywhere, as the paper has it).
+    soft-argmax (differentiable everywhere, as the paper has it). ``peak`` (B,) names the
+    peak cells by their flat index; the default is each map's highest cell.
     """
     h, w = weights.shape[-2:]
-    peak = weights.flatten(1).argmax(1)
+    if peak is None:
+        peak = weights.flatten(1).argmax(1)
     rows = torch.arange(h, device=weights.device)[None, :, None]
     cols = torch.arange(w, device=weights.device)[None, None, :]
     near = ((rows - (peak // w)[:, None, None]).abs() <= radius) & (

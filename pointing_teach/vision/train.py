@@ -56,12 +56,15 @@ from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
-from pointing_teach.vision.views import check_views, find_views, teach_views
+from pointing_teach.vision.views import check_views, teach_then_find
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
 SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is calibrated for them
+# How much the finder weighs colours into its choice among candidates (views.py); placed on
+# training-split pairs (docs/vision.md). The threshold is calibrated for it too.
+SHIPPED_COLOUR_WEIGHT = 0.6
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -444,15 +447,16 @@ def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
 
 
 def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int, samples: int,
-                    present: bool, views: int, batch_size: int = 50) -> np.ndarray:
+                    present: bool, views: int, colour_weight: float,
+                    batch_size: int = 50) -> np.ndarray:
     """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
     scores = []
     with torch.inference_mode():
         for first in range(0, samples, batch_size):
             batch = collate([generator.pair(seed, i, present)
                              for i in range(first, min(first + batch_size, samples))])
-            feature = teach_views(model, batch.exemplar, views)['feature']
-            scores.append(find_views(model, batch.search, feature, views)['presence'].numpy())
+            _, found = teach_then_find(model, batch.exemplar, batch.search, views, colour_weight)
+            scores.append(found['presence'].numpy())
     return np.concatenate(scores)
 
 
@@ -486,6 +490,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--views', type=int, default=SHIPPED_VIEWS,
                         help='mirrored views the weights file asks for at inference, 1-4; the '
                              'presence threshold is calibrated for them (default %(default)s)')
+    parser.add_argument('--colour-weight', type=float, default=SHIPPED_COLOUR_WEIGHT,
+                        help='how much the finder weighs colours in, 0 for not at all; the '
+                             'presence threshold is calibrated for it (default %(default)s)')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         default=[end for end, _ in defaults.curriculum],
                         help='steps with no / one exemplar distractor (default %(default)s)')
@@ -499,8 +506,8 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
 
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
            scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool,
-           views: int) -> None:
-    """Calibrate the presence threshold for ``views``, then write weights, metrics, curves."""
+           views: int, colour_weight: float) -> None:
+    """Calibrate the threshold for the matching rule, then write weights, metrics, curves."""
     model = result['model']
     threshold = 0.5
     metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
@@ -508,15 +515,15 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         threshold = calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, 400, True, views),
-            presence_scores(model, generator, VALIDATION_SEED, 400, False, views))
+            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, colour_weight),
+            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, colour_weight))
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
     else:
-        views = 1  # the regression baselines neither teach features nor find
+        views, colour_weight = 1, 0.0  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
-        save_weights(path, model, scene, threshold, metrics, views)
+        save_weights(path, model, scene, threshold, metrics, views, colour_weight)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
     plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
@@ -533,6 +540,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         check_views(args.views)
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % error)
+        return 1
+    if not 0 <= args.colour_weight < float('inf'):
+        sys.stderr.write('train: error: --colour-weight must be a finite number >= 0, not %s\n'
+                         % args.colour_weight)
         return 1
     scene = SceneConfig()
     curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
@@ -557,7 +568,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
             finish(result, config, train_config, scene, generator, out_dir,
-                   args.ship and args.baselines is None, args.views)
+                   args.ship and args.baselines is None, args.views, args.colour_weight)
     except (AssetError, ValueError, OSError) as error:
         sys.stderr.write('train: error: %s\n' % error)
         return 1

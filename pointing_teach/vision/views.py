@@ -26,17 +26,24 @@ weights). ``views`` mirrored copies run as one batch: view 0 is the image itself
   similarity (f applied as a 1x1 filter to the unit-length features), and the similarity
   maps are averaged. The cosine also serves the presence score; on the held-out test pairs it
   locates better than the raw dot product the finder is trained with (docs/vision.md).
+- colour: teach also returns the colour histogram (:mod:`.colours`) of the image around the
+  object's location. Given it and a ``colour_weight`` w, find scores its ``CANDIDATES`` best
+  local maxima of the similarity s by (s + w i) / (1 + w), with i the intersection of their
+  colour histogram with the taught one (both s and i are 1 for a perfect match), and answers
+  with the best: its location, and its score for the presence. Without colours the answer is
+  the highest similarity.
 
 Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
 pixel, so a mirrored feature map lines up with the original cell for cell; the map size and
 the cell centres are those of the uncropped image.
 """
 
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import torch
 import torch.nn.functional as F
 
+from pointing_teach.vision.colours import colour_histograms, histogram_intersection
 from pointing_teach.vision.model import peak_soft_argmax, soft_argmax, spatial_softmax
 
 MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
@@ -45,6 +52,24 @@ MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
 # as softmax(10 * similarity) would) and the global soft-argmax reported beside it. Placed
 # on training-split pairs (docs/vision.md).
 SIMILARITY_SHARPNESS = 20.0
+# The finder's candidates: the best local maxima of the similarity, each the highest cell of
+# the (2 CANDIDATE_SEPARATION + 1)^2 cells around it (7 x 7 cells, 28 px: about an object).
+CANDIDATES = 3
+CANDIDATE_SEPARATION = 3
+
+
+def candidate_peaks(similarity: torch.Tensor, count: int = CANDIDATES,
+                    separation: int = CANDIDATE_SEPARATION
+                    ) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return the ``count`` best local maxima of (B, h, w): values and flat cell indices (B, K).
+
+    Best first; the first is the map's highest cell. Where a map has fewer local maxima the
+    missing ones have the value -inf.
+    """
+    size = 2 * separation + 1
+    highest = F.max_pool2d(similarity[:, None], size, 1, separation)[:, 0]
+    local = torch.where(similarity == highest, similarity, torch.tensor(float('-inf')))
+    return local.flatten(1).topk(min(count, local[0].numel()), 1)
 
 
 def check_views(views: int) -> int:
@@ -75,8 +100,9 @@ def unmirrored(maps: torch.Tensor, views: int) -> torch.Tensor:
 def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[str, torch.Tensor]:
     """Return :meth:`PointingNet.teach` combined over ``views`` mirrors of images (B, 3, H, W).
 
-    ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention and
-    ``feature`` is (B, views * D); the other maps are those of view 0.
+    ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention,
+    ``feature`` is (B, views * D) and ``colour`` (B, M) the colour histogram at ``peak_xy``;
+    the other maps are those of view 0.
     """
     batch = images.shape[0]
     out = net.teach(mirrored(symmetric_crop(images), check_views(views)))
@@ -84,20 +110,24 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
     log_attention = F.log_softmax(logits.flatten(1), 1).view_as(logits)
     attention = spatial_softmax(unmirrored(log_attention, views).sum(0))
     combined = {key: value[:batch] for key, value in out.items()}
-    combined.update(attention=attention, target_xy=soft_argmax(attention),
-                    peak_xy=peak_soft_argmax(attention),
+    peak_xy = peak_soft_argmax(attention)
+    combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
                     feature=out['feature'].view(views, batch, -1).transpose(0, 1)
-                    .reshape(batch, -1))
+                    .reshape(batch, -1),
+                    colour=colour_histograms(images, peak_xy[:, None])[:, 0])
     return combined
 
 
 def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tensor,
-               views: int) -> Dict[str, torch.Tensor]:
+               views: int, colours: Optional[torch.Tensor] = None,
+               colour_weight: float = 0.0) -> Dict[str, torch.Tensor]:
     """Locate the objects of ``features`` (B, views * D) in images (B, 3, H, W).
 
-    Returns ``response`` (B, h, w), the cosine similarity averaged over the views, its
-    softmax ``attention``, ``target_xy`` and ``peak_xy`` (B, 2) and ``presence`` (B,) in [0, 1]
-    from the best similarity.
+    ``colours`` (B, M) are the objects' taught colour histograms, weighed in by
+    ``colour_weight`` (module docstring). Returns ``response`` (B, h, w), the cosine similarity
+    averaged over the views, its softmax ``attention``, ``target_xy`` (its global soft-argmax)
+    and ``peak_xy`` (B, 2), the answer's location, and ``presence`` (B,) in [0, 1] from the
+    answer's score.
     """
     batch = images.shape[0]
     x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
@@ -106,7 +136,27 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tenso
                           F.normalize(per_view, dim=1))
     similarity = unmirrored(cosine, views).mean(0)
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
-    best = similarity.flatten(1).max(1).values
+    if colours is None or not colour_weight:
+        peak_xy = peak_soft_argmax(attention)
+        best = similarity.flatten(1).max(1).values
+    else:
+        values, cells = candidate_peaks(similarity)
+        count = cells.shape[1]
+        points = peak_soft_argmax(attention.repeat_interleave(count, 0),
+                                  peak=cells.flatten()).view(batch, count, 2)
+        scores = (values + colour_weight * histogram_intersection(
+            colour_histograms(images, points), colours[:, None])) / (1.0 + colour_weight)
+        best, chosen = scores.max(1)
+        peak_xy = points[torch.arange(batch), chosen]
     return {'response': similarity, 'attention': attention,
-            'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
+            'target_xy': soft_argmax(attention), 'peak_xy': peak_xy,
             'presence': net.presence_of(best)}
+
+
+def teach_then_find(net: torch.nn.Module, exemplars: torch.Tensor, searches: torch.Tensor,
+                    views: int, colour_weight: float = 0.0
+                    ) -> Tuple[Dict[str, torch.Tensor], Dict[str, torch.Tensor]]:
+    """Teach the objects of exemplars (B, 3, H, W), find them in searches; return both results."""
+    taught = teach_views(net, exemplars, views)
+    return taught, find_views(net, searches, taught['feature'], views, taught['colour'],
+                              colour_weight)

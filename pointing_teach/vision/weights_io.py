@@ -16,9 +16,9 @@
 
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
-``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`;
-the threshold is calibrated for them), ``metrics`` (training and evaluation figures) and
-``state_dict``.
+``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
+``colour_weight`` (how much the finder weighs colours in; the threshold is calibrated for it
+and the views), ``metrics`` (training and evaluation figures) and ``state_dict``.
 """
 
 import dataclasses
@@ -55,12 +55,16 @@ def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
 
 
 def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: float,
-                 metrics: Dict[str, Any], views: int = 1) -> None:
-    """Write ``model`` with its configs, presence threshold, views and metrics to ``path``."""
+                 metrics: Dict[str, Any], views: int = 1, colour_weight: float = 0.0) -> None:
+    """Write ``model`` with its configs, presence threshold, matching rule and metrics.
+
+    The threshold holds for the rule: ``views`` and ``colour_weight`` (:mod:`.views`).
+    """
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
                 'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
-                'views': int(views), 'metrics': metrics,
+                'views': int(views), 'colour_weight': float(colour_weight),
+                'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
 
@@ -102,6 +106,8 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
                            % (path, config, str(error).splitlines()[0]))
     model.eval()
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
-    info.setdefault('views', 1)  # files from before views were calibrated for one
+    # Older files' thresholds were calibrated for one view, then without colours.
+    info.setdefault('views', 1)
+    info.setdefault('colour_weight', 0.0)
     info['sha256'] = file_sha256(path)
     return model, info
