@@ -32,6 +32,10 @@ from pointing_teach.library import ObjectLibrary
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
 from pointing_teach.nodes.localizer_node import LocalizerNode
+from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.weights_io import save_weights
 
 
 @pytest.fixture
@@ -186,3 +190,21 @@ def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, c
     for _ in range(3):
         cell.show(scene)
     assert spin_until(lambda: len(cell.received['object_pixel']) >= 2, timeout=10.0)
+
+
+def test_the_precision_parameter_sets_the_backbone_arithmetic(ros_context, tmp_path):
+    path = str(tmp_path / 'tiny.pt')
+    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {}, views=2)
+    overrides = [Parameter('weights', value=path),
+                 Parameter('library_dir', value=str(tmp_path / 'objects'))]
+    node = FinderNode(context=ros_context,
+                      parameter_overrides=overrides + [Parameter('precision', value='float32')])
+    try:
+        assert node.model.precision == 'float32'
+    finally:
+        node.destroy_node()
+    refusal = "precision must be one of auto, float32, bfloat16, not 'half'"
+    with pytest.raises(StartupError, match=refusal):
+        LocalizerNode(context=ros_context,
+                      parameter_overrides=overrides + [Parameter('precision', value='half')])

@@ -22,7 +22,8 @@ import torch
 
 from pointing_teach.vision.beams import beam_bank, beam_kernels, soft_modulation
 from pointing_teach.vision.model import (build_model, feature_size, ModelConfig,
-                                         peak_soft_argmax, soft_argmax, spatial_softmax)
+                                         native_bfloat16, peak_soft_argmax, soft_argmax,
+                                         spatial_softmax)
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.weights_io import FORMAT, load_weights, save_weights, WeightsError
 
@@ -156,12 +157,37 @@ def test_weights_round_trip(tmp_path) -> None:
     net = build_model(TINY).eval()
     path = str(tmp_path / 'w.pt')
     save_weights(path, net, SceneConfig(), 0.42, {'note': 'test'})
-    loaded, info = load_weights(path, expected=TINY)
+    loaded, info = load_weights(path, expected=TINY, precision='float32')
     images = torch.rand(1, 3, 60, 70)
     with torch.inference_mode():
         assert torch.equal(net.teach(images)['feature'], loaded.teach(images)['feature'])
     assert info['threshold'] == 0.42 and info['metrics'] == {'note': 'test'}
-    assert len(info['sha256']) == 64
+    assert len(info['sha256']) == 64 and info['precision'] == 'float32'
+
+
+def test_bfloat16_inference_stays_close_and_training_stays_float32(tmp_path) -> None:
+    path = str(tmp_path / 'w.pt')
+    save_weights(path, build_model(TINY), SceneConfig(), 0.5, {})
+    plain, _ = load_weights(path, precision='float32')
+    fast, info = load_weights(path, precision='bfloat16')
+    assert info['precision'] == 'bfloat16'
+    images = torch.rand(2, 3, 60, 70)
+    with torch.inference_mode():
+        exact, rounded = plain.backbone(images), fast.backbone(images)
+    assert rounded.dtype == torch.float32 and not torch.equal(exact, rounded)
+    assert torch.nn.functional.cosine_similarity(exact, rounded, dim=1).min() > 0.999
+    # With autograd on (training) the convolutions compute in float32 whatever was chosen.
+    assert torch.equal(fast.backbone(images).detach(), exact)
+
+
+def test_precision_auto_follows_the_cpu_and_unknown_ones_are_refused(tmp_path) -> None:
+    path = str(tmp_path / 'w.pt')
+    save_weights(path, build_model(TINY), SceneConfig(), 0.5, {})
+    _, info = load_weights(path)
+    assert info['precision'] == ('bfloat16' if native_bfloat16() else 'float32')
+    refusal = "precision must be one of auto, float32, bfloat16, not 'half'"
+    with pytest.raises(ValueError, match=refusal):
+        load_weights(path, precision='half')
 
 
 def test_mismatched_or_foreign_weights_are_refused(tmp_path) -> None:

@@ -25,6 +25,7 @@ import torch
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.data import font_generator
 from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.weights_io import WeightsError
 
@@ -41,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='mirrored views per call, 1-4 (default: those of the weights)')
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
+    parser.add_argument('--precision', choices=PRECISIONS, default='auto',
+                        help="the backbone's arithmetic (default: %(default)s, bfloat16 where "
+                             'the CPU computes it natively)')
 
 
 def timings(call: Callable[[], object], runs: int, warmup: int) -> List[float]:
@@ -60,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
-        model = PointingModel.load(args.weights, views=args.views)
+        model = PointingModel.load(args.weights, views=args.views, precision=args.precision)
         native = model.scene.image_size
         rows = []
         for size in (native, CAMERA_SIZE):
@@ -74,9 +78,9 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d, %d views), %d torch threads, %d runs'
+    print('vision model %s (width %g, D=%d, %d views, %s), %d torch threads, %d runs'
           % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
-             model.views, torch.get_num_threads(), args.runs))
+             model.views, model.precision, torch.get_num_threads(), args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))
     return 0

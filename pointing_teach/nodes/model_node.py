@@ -43,6 +43,9 @@ class ModelNode(Node):
         self.declare_parameter('weights', '', ParameterDescriptor(
             description='Model weights file (empty = the weights shipped with the package)',
             **fixed))
+        self.declare_parameter('precision', 'auto', ParameterDescriptor(
+            description="The model backbone's arithmetic: auto (bfloat16 where the CPU computes "
+                        'it natively, else float32), float32 or bfloat16', **fixed))
         self.declare_parameter('library_dir', '', ParameterDescriptor(
             description='Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
                         'ROS_HOME defaulting to ~/.ros)', **fixed))
@@ -54,13 +57,15 @@ class ModelNode(Node):
         self.inference_group = MutuallyExclusiveCallbackGroup()
         self.latest = LatestImage(self)
 
-    def _load_model(self):
-
+    def _load_model(self) -> PointingModel:
         path = str(self.get_parameter('weights').value) or None
         try:
-            return PointingModel.load(path)
-        except WeightsError as error:
+            model = PointingModel.load(path, precision=str(self.get_parameter('precision').value))
+        except (WeightsError, ValueError) as error:
             raise StartupError(str(error)) from None
+        self.get_logger().info('model %s, %s backbone'
+                               % (model.weights_sha256[:12], model.precision))
+        return model
 
     @property
     def max_image_age_s(self) -> float:

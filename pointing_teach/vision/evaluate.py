@@ -33,6 +33,7 @@ from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import collate, font_generator, TEST_SAMPLES, TEST_SEED, test_pairs
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
+from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator, ScenePair
 from pointing_teach.vision.views import teach_then_find
 from pointing_teach.vision.weights_io import load_weights, scene_from_dict, WeightsError
@@ -144,6 +145,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--hand-direction', type=float,
                         help='fingertip direction of the unrotated hand images, degrees '
                              '(0 = right, 90 = down)')
+    parser.add_argument('--precision', choices=PRECISIONS, default='auto',
+                        help="the backbones' arithmetic (default: %(default)s, bfloat16 where "
+                             'the CPU computes it natively, as the nodes do)')
     return parser.parse_args(argv)
 
 
@@ -159,7 +163,7 @@ def test_generator(args: argparse.Namespace, scene: SceneConfig) -> SceneGenerat
 
 def run(args: argparse.Namespace) -> Dict[str, object]:
     """Evaluate the weights and the baselines; return the JSON-able results."""
-    net, info = load_weights(args.weights)
+    net, info = load_weights(args.weights, precision=args.precision)
     generator = test_generator(args, scene_from_dict(info['scene']))
     present = test_pairs(generator, True, args.samples)
     absent = test_pairs(generator, False, args.samples)
@@ -174,13 +178,14 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
                                'siamese': mine['siamese_soft']},
                'samples': len(present), 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
                'views': info['views'], 'colour_weight': info['colour_weight'],
+               'precision': info['precision'],
                'paper': PAPER,
                'test_set': 'held-out objects and hands' if args.objects is None
                else 'user folders %s, %s' % (args.objects, args.hands)}
     for name, (section, key) in BASELINE_RUNS.items():
         path = os.path.join(args.baselines, name, 'weights.pt')
         if os.path.isfile(path):
-            baseline, baseline_info = load_weights(path)
+            baseline, baseline_info = load_weights(path, precision=args.precision)
             results[section][key] = score(baseline, present, absent, baseline_info['threshold'],
                                           baseline_info['views'],
                                           baseline_info['colour_weight'])[section]
@@ -213,9 +218,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
               'within 15 deg %.2f%%' % (results['hand']['hand_located'],
                                         results['hand']['direction_within_15deg']))
-    print('%d test pairs (%s), %d views, colour weight %g, weights sha256 %s'
+    print('%d test pairs (%s), %d views, colour weight %g, %s backbone, weights sha256 %s'
           % (results['samples'], results['test_set'], results['views'],
-             results['colour_weight'], results['weights_sha256']))
+             results['colour_weight'], results['precision'], results['weights_sha256']))
     if args.json:
         with open(args.json, 'w') as stream:
             json.dump(results, stream, indent=1)

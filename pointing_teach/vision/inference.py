@@ -28,6 +28,8 @@ find weighs in by the weights file's ``colour_weight``.
 A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
+The backbone computes in bfloat16 where the CPU does so natively (``precision``, see
+:func:`pointing_teach.vision.model.use_precision`).
 """
 
 from dataclasses import dataclass
@@ -97,6 +99,8 @@ class PointingModel:
         """Wrap a loaded network and its weights-file info (use :meth:`load`).
 
         ``views`` overrides the file's; its threshold was calibrated for the file's views.
+        ``precision`` ('float32' or 'bfloat16') is the backbone's arithmetic, as :meth:`load`
+        chose it.
         """
         if net.config.head != 'pointing':
             raise ValueError('a %r baseline cannot teach or find objects' % net.config.head)
@@ -106,6 +110,7 @@ class PointingModel:
         self.threshold = float(info['threshold'])
         self.views = check_views(int(info['views']) if views is None else views)
         self.colour_weight = float(info['colour_weight'])
+        self.precision = str(net.backbone.inference_dtype).replace('torch.', '')
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
         self.network_dim = self.views * int(net.feature_dim)
@@ -116,9 +121,9 @@ class PointingModel:
 
     @classmethod
     def load(cls, path: Optional[str] = None, expected: Optional[ModelConfig] = None,
-             views: Optional[int] = None) -> 'PointingModel':
+             views: Optional[int] = None, precision: str = 'auto') -> 'PointingModel':
         """Load ``path`` (None = the shipped weights); see :func:`weights_io.load_weights`."""
-        return cls(*load_weights(path, expected), views=views)
+        return cls(*load_weights(path, expected, precision), views=views)
 
     def teach(self, image_rgb: np.ndarray) -> TeachResult:
         """Find the object the hand points at; return its location and feature."""

@@ -53,6 +53,9 @@ PEAK_POWER = 0.5
 # Images in [0, 1] are centred and scaled to about unit spread before the first convolution.
 INPUT_MEAN = 0.5
 INPUT_SCALE = 4.0
+# The backbone's arithmetic at inference: 'auto' is bfloat16 where the CPU computes it natively
+# (AMX or AVX512-BF16), else float32. Training always computes in float32.
+PRECISIONS = ('auto', 'float32', 'bfloat16')
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ class Backbone(nn.Module):
                 layers.append(nn.MaxPool2d(2))
             previous = count
         self.layers = nn.Sequential(*layers)
+        self.inference_dtype = torch.float32  # see use_precision
         # He initialisation keeps the spatial contrast of the image through the eight layers;
         # with PyTorch's default the per-cell differences of x_f start 50x smaller than its
         # mean and the hand (a few cells of the map) took thousands of steps to surface.
@@ -117,11 +121,47 @@ class Backbone(nn.Module):
                 nn.init.zeros_(layer.bias)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        """Return x_f; inputs smaller than the receptive field are refused."""
+        """Return x_f (float32); inputs smaller than the receptive field are refused.
+
+        Without autograd (inference) the convolutions compute in ``inference_dtype``.
+        """
         if min(images.shape[-2:]) < RECEPTIVE_FIELD:
             raise ValueError('input %s is smaller than the %d px receptive field'
                              % (tuple(images.shape[-2:]), RECEPTIVE_FIELD))
-        return self.layers((images - INPUT_MEAN) * INPUT_SCALE)
+        normalised = (images - INPUT_MEAN) * INPUT_SCALE
+        if self.inference_dtype == torch.float32 or torch.is_grad_enabled():
+            return self.layers(normalised)
+        with torch.autocast(images.device.type, dtype=self.inference_dtype):
+            return self.layers(normalised).float()
+
+
+def native_bfloat16() -> bool:
+    """Whether this CPU computes bfloat16 natively (AMX or AVX512-BF16).
+
+    torch has no public test of it; its private probes are used where they exist.
+    """
+    probes = ('_is_amx_tile_supported', '_is_avx512_bf16_supported')
+    return any(getattr(torch.cpu, name, lambda: False)() for name in probes)
+
+
+def use_precision(model: nn.Module, precision: str = 'auto') -> str:
+    """Set the inference arithmetic of ``model``'s backbone; return 'float32' or 'bfloat16'.
+
+    ``precision`` is one of :data:`PRECISIONS`. Only the convolutions run in bfloat16, under
+    autocast, and x_f comes back in float32: the softmaxes, the beam FFTs and the cosine
+    similarities stay float32. On the held-out test pairs the shipped weights score the same
+    in both (docs/vision.md), and the backbone is about 1.4 times faster where the CPU computes
+    bfloat16 natively (an emulated one is slower, so 'auto' picks float32 there).
+    """
+    if precision not in PRECISIONS:
+        raise ValueError('precision must be one of %s, not %r'
+                         % (', '.join(PRECISIONS), precision))
+    if precision == 'auto':
+        precision = 'bfloat16' if native_bfloat16() else 'float32'
+    for module in model.modules():
+        if isinstance(module, Backbone):
+            module.inference_dtype = getattr(torch, precision)
+    return precision
 
 
 def cell_centres(h: int, w: int, dtype: torch.dtype = torch.float32,

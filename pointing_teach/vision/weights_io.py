@@ -29,7 +29,7 @@ from typing import Any, Dict, Optional, Tuple
 import torch
 from torch import nn
 
-from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.model import build_model, ModelConfig, use_precision
 from pointing_teach.vision.scenes import SceneConfig
 
 FORMAT = 2  # 2: inputs centred in the backbone
@@ -69,12 +69,14 @@ def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: flo
                path)
 
 
-def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = None
-                 ) -> Tuple[nn.Module, Dict[str, Any]]:
+def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = None,
+                 precision: str = 'auto') -> Tuple[nn.Module, Dict[str, Any]]:
     """Return (model in eval mode, file dict without the state) from ``path`` (None = shipped).
 
-    Raises :class:`WeightsError` for a missing file, an unknown format, a config that differs
-    from ``expected`` (when given) or tensors that do not fit the config.
+    The model infers in ``precision`` (:func:`model.use_precision`); the dict's ``precision``
+    says which one that is. Raises :class:`WeightsError` for a missing file, an unknown format,
+    a config that differs from ``expected`` (when given) or tensors that do not fit the
+    config, and ValueError for an unknown precision.
     """
     path = SHIPPED if path is None else path
     if not os.path.isfile(path):
@@ -106,6 +108,7 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
                            % (path, config, str(error).splitlines()[0]))
     model.eval()
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
+    info['precision'] = use_precision(model, precision)
     # Older files' thresholds were calibrated for one view, then without colours.
     info.setdefault('views', 1)
     info.setdefault('colour_weight', 0.0)
