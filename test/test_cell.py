@@ -18,9 +18,13 @@ import os
 
 import rclpy
 from rclpy.context import Context
+from rclpy.parameter import Parameter
 
-from pointing_teach.nodes.cell import (HARDWARE_NODES, package_config_dir,
-                                       with_package_parameters)
+from pointing_teach.nodes.cell import (build_cell, HARDWARE_NODES, package_config_dir,
+                                       sim_state_overrides, with_package_parameters)
+from pointing_teach.vision.model import build_model, ModelConfig
+from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.weights_io import file_sha256, save_weights, SHIPPED
 
 
 def test_hardware_nodes_start_from_the_package_files_and_the_user_wins() -> None:
@@ -44,3 +48,24 @@ def test_hardware_nodes_start_from_the_package_files_and_the_user_wins() -> None
             node.destroy_node()
     finally:
         context.try_shutdown()
+
+
+def test_the_localizer_and_finder_load_the_model_their_parameters_name(ros_context,
+                                                                       tmp_path) -> None:
+    weights = str(tmp_path / 'tiny.pt')
+    save_weights(weights, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {}, views=2)
+    overrides = sim_state_overrides(str(tmp_path / 'state'))
+    overrides['sim_cell'] = [Parameter('emulator_link', value=str(tmp_path / 'magician'))]
+    overrides['localizer'] += [Parameter('weights', value=weights),
+                               Parameter('precision', value='float32')]
+    nodes = {node.get_name(): node
+             for node in build_cell(overrides=overrides, context=ros_context)}
+    try:
+        taught_with, finds_with = nodes['localizer'].model, nodes['finder'].model
+        assert taught_with.weights_sha256 == file_sha256(weights) != finds_with.weights_sha256
+        assert taught_with.precision == 'float32'
+        assert finds_with.weights_sha256 == file_sha256(SHIPPED)
+    finally:
+        for node in nodes.values():
+            node.destroy_node()

@@ -42,10 +42,8 @@ from pointing_teach.nodes.camera_node import CameraNode
 from pointing_teach.nodes.dobot_node import DobotNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
-from pointing_teach.nodes.runtime import run_nodes, StartupError
+from pointing_teach.nodes.runtime import run_nodes
 from pointing_teach.nodes.sim_cell_node import SimCellNode
-from pointing_teach.vision.inference import PointingModel
-from pointing_teach.vision.weights_io import WeightsError
 
 
 PACKAGE = 'pointing_teach'
@@ -89,13 +87,13 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
             'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
 
 
-def build_cell(hardware: bool = False, model: Optional[PointingModel] = None,
-               overrides: Optional[dict] = None, **node_kwargs) -> List[Node]:
+def build_cell(hardware: bool = False, overrides: Optional[dict] = None,
+               **node_kwargs) -> List[Node]:
     """Create the nodes of the cell; on a failure, destroy those already made and re-raise.
 
-    ``model`` is shared by the localizer and the finder (loaded once; it is thread-safe).
-    ``overrides`` maps node names to extra ``Parameter`` lists; ``node_kwargs`` (a ``context``)
-    go to every node.
+    The localizer and the finder each load the model their ``weights`` and ``precision``
+    parameters name, as in separate processes. ``overrides`` maps node names to extra
+    ``Parameter`` lists; ``node_kwargs`` (a ``context``) go to every node.
     """
     overrides = dict(overrides if overrides is not None else
                      {} if hardware else sim_state_overrides())
@@ -108,19 +106,14 @@ def build_cell(hardware: bool = False, model: Optional[PointingModel] = None,
         return node
 
     try:
-        if model is None:
-            try:
-                model = PointingModel.load()
-            except WeightsError as error:
-                raise StartupError(str(error)) from None
         if hardware:
             add(CameraNode, 'camera')
             add(DobotNode, 'dobot')
         else:
             sim = add(SimCellNode, 'sim_cell')
             add(DobotNode, 'dobot', [Parameter('port', value=sim.port)])
-        add(LocalizerNode, 'localizer', model=model)
-        add(FinderNode, 'finder', model=model)
+        add(LocalizerNode, 'localizer')
+        add(FinderNode, 'finder')
         add(CalibrationNode, 'calibration')
     except BaseException:
         for node in reversed(nodes):

@@ -45,8 +45,6 @@ from std_srvs.srv import SetBool, Trigger
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import default_to_localhost, shutdown_executor, StartupError
-from pointing_teach.vision.inference import PointingModel
-from pointing_teach.vision.weights_io import WeightsError
 
 SERVICE_TIMEOUT_S = 120.0
 
@@ -102,11 +100,10 @@ class Demo:
             Parameter('seed', value=seed),
             Parameter('emulator_time_scale', value=time_scale),
             Parameter('emulator_link', value=os.path.join(output, 'state', 'sim_magician'))]
-        try:
-            model = PointingModel.load(weights) if weights else None
-        except WeightsError as error:
-            raise StartupError(str(error)) from None
-        self.nodes = build_cell(model=model, overrides=overrides)
+        if weights:
+            for name in ('localizer', 'finder'):
+                overrides[name] = overrides[name] + [Parameter('weights', value=weights)]
+        self.nodes = build_cell(overrides=overrides)
         self.sim = self.nodes[0]
         # The nodes that work on "the latest image": localizer, finder, calibration.
         self.viewers = self.nodes[2:5]
