@@ -29,6 +29,7 @@ from pointing_teach.vision.data import collate, to_tensor
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, feature_size, ModelConfig
+from pointing_teach.vision.patches import object_patches
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, beam_hits,
                                          box_blur, calibrate_threshold, finder_cell_loss,
@@ -179,13 +180,18 @@ def tiny_weights(tmp_path) -> str:
 @pytest.mark.parametrize('views', [1, 2])
 def test_inference_api_on_camera_frames(tiny_weights, views) -> None:
     model = PointingModel.load(tiny_weights, views=views)
-    # The network's 64 values per view, then the 4 x 4 x 4 bins of the colour histogram.
-    assert len(model.weights_sha256) == 64 and model.feature_dim == 64 * views + 64
+    # The network's 64 values per view, the 4 x 4 x 4 bins of the colour histogram, then the
+    # 3 x 17 x 17 pixels around the object.
+    size = 64 * views + 64 + 867
+    assert len(model.weights_sha256) == 64 and model.feature_dim == size
     frame = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
     taught = model.teach(frame)
-    assert taught.feature.shape == (64 * views + 64,) and taught.feature.dtype == np.float32
-    assert taught.feature[-64:] == pytest.approx(colour_histograms(
-        to_tensor([frame]), torch.tensor([[taught.pixel]]))[0, 0].numpy(), abs=1e-6)
+    assert taught.feature.shape == (size,) and taught.feature.dtype == np.float32
+    point = torch.tensor([taught.pixel])
+    assert taught.feature[-931:-867] == pytest.approx(colour_histograms(
+        to_tensor([frame]), point[None])[0, 0].numpy(), abs=1e-6)
+    assert taught.feature[-867:] == pytest.approx(
+        object_patches(to_tensor([frame]), point)[0].flatten().numpy(), abs=1e-5)
     assert taught.attention.shape == taught.modulation.shape == taught.objectness.shape == (
         110, 150)
     assert 0.0 <= taught.confidence <= 1.0
@@ -237,6 +243,9 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--colour-weight', '-1']) == 1
     assert capsys.readouterr().err == (
         'train: error: --colour-weight must be a finite number >= 0, not -1.0\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--patch-weight', 'inf']) == 1
+    assert capsys.readouterr().err == (
+        'train: error: --patch-weight must be a finite number >= 0, not inf\n')
 
 
 def test_beam_hits_and_pointing_losses_follow_the_geometry() -> None:

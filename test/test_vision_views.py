@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Teach and find at inference: mirrored views, candidates and colours, weights files."""
+"""Teach and find at inference: mirrored views, candidates, colours and pixels, weights files."""
 
 import numpy as np
 import pytest
@@ -23,8 +23,10 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, mirrored,
-                                         MIRRORS, symmetric_crop, teach_views, unmirrored)
+from pointing_teach.vision.patches import object_patches
+from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, FinderRule,
+                                         mirrored, MIRRORS, symmetric_crop, teach_views,
+                                         unmirrored)
 from pointing_teach.vision.weights_io import save_weights
 
 TINY = ModelConfig(width=0.0625, min_channels=4)
@@ -81,7 +83,7 @@ def test_a_feature_taken_from_the_search_image_is_found_where_it_was_taken(views
         maps = net.backbone(mirrored(symmetric_crop(image), views))
         # Each view's feature is the mirrored map's value at the same scene cell.
         per_view = unmirrored(maps, views)[:, 0, :, row, col]
-        found = find_views(net, image, per_view.reshape(1, -1), views)
+        found = find_views(net, image, {'feature': per_view.reshape(1, -1)}, views)
     assert found['response'].shape == (1, feature_size(98), feature_size(118))
     assert float(found['response'][0, row, col]) == pytest.approx(1.0, abs=1e-5)
     assert float(found['response'].max()) <= 1.0 + 1e-5
@@ -93,18 +95,27 @@ def test_weights_carry_their_matching_rule_and_older_files_read_as_one_view_with
         tmp_path) -> None:
     net = build_model(TINY).eval()
     two = str(tmp_path / 'two.pt')
-    save_weights(two, net, SceneConfig(), 0.5, {}, views=2, colour_weight=0.6)
+    rule = FinderRule(colour_weight=0.6, patch_weight=0.5, max_scale=1.25)
+    save_weights(two, net, SceneConfig(), 0.5, {}, views=2, rule=rule)
     model = PointingModel.load(two)
-    assert model.views == 2 and model.colour_weight == 0.6
-    assert model.feature_dim == 2 * net.feature_dim + COLOUR_BINS ** 3
-    assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim + COLOUR_BINS ** 3
+    assert model.views == 2 and model.rule == rule
+    appearance = COLOUR_BINS ** 3 + 3 * 17 * 17
+    assert model.feature_dim == 2 * net.feature_dim + appearance
+    assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim + appearance
     older = str(tmp_path / 'older.pt')
     save_weights(older, net, SceneConfig(), 0.5, {})
     stored = torch.load(older, weights_only=True)
-    del stored['views'], stored['colour_weight']
+    del stored['views'], stored['colour_weight'], stored['patch_weight'], stored['max_scale']
     torch.save(stored, older)
     model = PointingModel.load(older)
-    assert model.views == 1 and model.colour_weight == 0.0
+    assert model.views == 1 and model.rule == FinderRule()
+
+
+@pytest.mark.parametrize('field, value', [('colour_weight', -0.1), ('patch_weight', float('nan')),
+                                          ('patch_weight', '1'), ('max_scale', 0.9)])
+def test_a_bad_finder_rule_is_refused_with_its_field(field, value) -> None:
+    with pytest.raises(ValueError, match='%s must be a finite number' % field):
+        FinderRule(**{field: value})
 
 
 def test_candidates_are_the_best_separated_local_maxima() -> None:
@@ -134,11 +145,29 @@ def test_colours_move_the_answer_to_the_candidate_of_the_taught_colour() -> None
         # The network's feature of the red square, the colours of the blue one.
         feature = net.backbone(symmetric_crop(image))[:, :, 2, 2]
         blue = colour_histograms(image, torch.tensor([[[120.0, 30.0]]]))[:, 0]
-        plain = find_views(net, image, feature, 1, blue, colour_weight=0.0)
-        coloured = find_views(net, image, feature, 1, blue, colour_weight=10.0)
+        taught = {'feature': feature, 'colour': blue}
+        plain = find_views(net, image, taught, 1)
+        coloured = find_views(net, image, taught, 1, FinderRule(colour_weight=10.0))
         _, cells = candidate_peaks(plain['response'])
         # Its colours match fully: the blue square's score is (its similarity + 10) / 11.
         expected = net.presence_of((plain['response'].flatten(1)[:, cells[0, 1]] + 10.0) / 11)
     assert plain['peak_xy'][0].tolist() == pytest.approx([30.0, 30.0], abs=8.0)
     assert coloured['peak_xy'][0].tolist() == pytest.approx([120.0, 30.0], abs=8.0)
     assert float(coloured['presence'][0]) == pytest.approx(float(expected[0]), abs=1e-4)
+
+
+def test_pixels_move_the_answer_to_the_candidate_of_the_taught_pattern() -> None:
+    torch.manual_seed(3)
+    net = build_model(TINY).eval()
+    # Two squares of one colour: the left one plain, the right one with a dark cross.
+    image = two_squares((0.9, 0.1, 0.1), (0.9, 0.1, 0.1))
+    image[0, :, 28:32, 108:132] = 0.1
+    image[0, :, 18:42, 118:122] = 0.1
+    with torch.inference_mode():
+        feature = net.backbone(symmetric_crop(image))[:, :, 2, 2]  # the plain square's
+        crossed = object_patches(image, torch.tensor([[120.0, 30.0]]))
+        taught = {'feature': feature, 'patch': crossed}
+        plain = find_views(net, image, taught, 1)
+        pixels = find_views(net, image, taught, 1, FinderRule(patch_weight=10.0))
+    assert plain['peak_xy'][0].tolist() == pytest.approx([30.0, 30.0], abs=8.0)
+    assert pixels['peak_xy'][0].tolist() == pytest.approx([120.0, 30.0], abs=8.0)

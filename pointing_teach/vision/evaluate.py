@@ -23,7 +23,7 @@ import argparse
 import json
 import os
 import sys
-from typing import Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 import torch
@@ -35,8 +35,9 @@ from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.scenes import SceneConfig, SceneGenerator, ScenePair
-from pointing_teach.vision.views import teach_then_find
-from pointing_teach.vision.weights_io import load_weights, scene_from_dict, WeightsError
+from pointing_teach.vision.views import FinderRule, teach_then_find
+from pointing_teach.vision.weights_io import (finder_rule, load_weights, scene_from_dict,
+                                              WeightsError)
 
 PAPER = {'localization': {'fc': 11.72, 'conv': 41.41, 'proposed': 96.88},
          'siamese': {'without_modulation': 12.5, 'with_modulation': 95.31}}
@@ -46,12 +47,13 @@ FIGURE_SAMPLES = 3
 
 
 def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
-            colour_weight: float = 0.0, batch_size: int = 50) -> Dict[str, np.ndarray]:
+            rule: FinderRule = FinderRule(), batch_size: int = 50) -> Dict[str, np.ndarray]:
     """Return teach_xy (N, 2) and, for the pointing head, find_xy (N, 2) and presence (N,).
 
     The points are located around the attention peak (what the nodes use); ``*_soft_xy`` are
     the paper's global soft-argmax, reported alongside. The pointing head teaches and finds
-    on ``views`` mirrored views with colours weighed in by ``colour_weight``, as the nodes do.
+    on ``views`` mirrored views with the taught appearance weighed in by ``rule``, as the
+    nodes do.
     """
     parts: Dict[str, List[np.ndarray]] = {}
     pointing = net.config.head == 'pointing'
@@ -59,8 +61,7 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
         for first in range(0, len(pairs), batch_size):
             batch = collate(pairs[first:first + batch_size])
             if pointing:
-                taught, found = teach_then_find(net, batch.exemplar, batch.search, views,
-                                                colour_weight)
+                taught, found = teach_then_find(net, batch.exemplar, batch.search, views, rule)
             else:
                 taught, found = net.teach(batch.exemplar), None
             out = {'teach_xy': taught['peak_xy'], 'teach_soft_xy': taught['target_xy']}
@@ -94,10 +95,14 @@ def percent(flags: np.ndarray) -> float:
     return round(100.0 * float(np.mean(flags)), 2)
 
 
-def score(net: torch.nn.Module, present: Sequence[ScenePair], absent: Sequence[ScenePair],
-          threshold: float, views: int = 1, colour_weight: float = 0.0) -> Dict[str, float]:
-    """Return the accuracies (%) of one network on the present (and absent) test pairs."""
-    out = predict(net, present, views, colour_weight)
+def score(net: torch.nn.Module, info: Dict[str, Any], present: Sequence[ScenePair],
+          absent: Sequence[ScenePair]) -> Dict[str, float]:
+    """Return the accuracies (%) of one network on the present (and absent) test pairs.
+
+    ``info`` is its weights file's (:func:`load_weights`): the threshold, views and rule.
+    """
+    views, rule = info['views'], finder_rule(info)
+    out = predict(net, present, views, rule)
     boxes = np.array([p.target_box for p in present])
     result = {'localization': percent(hits(out['teach_xy'], boxes)),
               'localization_soft': percent(hits(out['teach_soft_xy'], boxes))}
@@ -105,8 +110,8 @@ def score(net: torch.nn.Module, present: Sequence[ScenePair], absent: Sequence[S
         search_boxes = np.array([p.search_box for p in present])
         located = hits(out['find_xy'], search_boxes)
         result['siamese_soft'] = percent(hits(out['find_soft_xy'], search_boxes))
-        found = out['presence'] >= threshold
-        rejected = predict(net, absent, views, colour_weight)['presence'] < threshold
+        found = out['presence'] >= info['threshold']
+        rejected = predict(net, absent, views, rule)['presence'] < info['threshold']
         result.update(siamese=percent(located), present=percent(found),
                       present_and_located=percent(found & located), absent=percent(rejected))
     if 'hand_xy' in out:
@@ -167,7 +172,7 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
     generator = test_generator(args, scene_from_dict(info['scene']))
     present = test_pairs(generator, True, args.samples)
     absent = test_pairs(generator, False, args.samples)
-    mine = score(net, present, absent, info['threshold'], info['views'], info['colour_weight'])
+    mine = score(net, info, present, absent)
     results = {'localization': {'proposed': mine['localization'], 'fc': None, 'conv': None},
                'siamese': {'with_modulation': mine['siamese'], 'without_modulation': None},
                'presence': {'threshold': info['threshold'], 'present': mine['present'],
@@ -178,6 +183,7 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
                                'siamese': mine['siamese_soft']},
                'samples': len(present), 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
                'views': info['views'], 'colour_weight': info['colour_weight'],
+               'patch_weight': info['patch_weight'],
                'precision': info['precision'],
                'paper': PAPER,
                'test_set': 'held-out objects and hands' if args.objects is None
@@ -186,13 +192,11 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
         path = os.path.join(args.baselines, name, 'weights.pt')
         if os.path.isfile(path):
             baseline, baseline_info = load_weights(path, precision=args.precision)
-            results[section][key] = score(baseline, present, absent, baseline_info['threshold'],
-                                          baseline_info['views'],
-                                          baseline_info['colour_weight'])[section]
+            results[section][key] = score(baseline, baseline_info, present, absent)[section]
             results.setdefault('baseline_sha256', {})[name] = baseline_info['sha256']
     if args.figure:
         write_png(args.figure, sample_figure(net, present[:FIGURE_SAMPLES], info['views'],
-                                             info['colour_weight']))
+                                             finder_rule(info)))
     return results
 
 
@@ -218,9 +222,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
               'within 15 deg %.2f%%' % (results['hand']['hand_located'],
                                         results['hand']['direction_within_15deg']))
-    print('%d test pairs (%s), %d views, colour weight %g, %s backbone, weights sha256 %s'
-          % (results['samples'], results['test_set'], results['views'],
-             results['colour_weight'], results['precision'], results['weights_sha256']))
+    print('%d test pairs (%s), %d views, colour weight %g, pixel weight %g, %s backbone, '
+          'weights sha256 %s' % (results['samples'], results['test_set'], results['views'],
+                                 results['colour_weight'], results['patch_weight'],
+                                 results['precision'], results['weights_sha256']))
     if args.json:
         with open(args.json, 'w') as stream:
             json.dump(results, stream, indent=1)

@@ -23,7 +23,7 @@ import torch
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import collate
 from pointing_teach.vision.scenes import ScenePair
-from pointing_teach.vision.views import teach_then_find
+from pointing_teach.vision.views import FinderRule, teach_then_find
 
 WHITE = (255, 255, 255)
 COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14)]
@@ -102,17 +102,17 @@ def mark(image: np.ndarray, xy: Sequence[float], colour: Tuple[int, int, int]) -
 
 
 def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
-                  colour_weight: float = 0.0) -> np.ndarray:
+                  rule: FinderRule = FinderRule()) -> np.ndarray:
     """Return the paper-style figure: per pair exemplar, x_o, x_m, x_o*, search, response.
 
     Green boxes are the truth, red crosses the predictions; the yellow cross is the soft hand
     position with its soft orientation. x_o and x_m are those of the image itself, x_o* and
     the response those combined over ``views`` mirrored views; the search's cross is the
-    finder's answer, with colours weighed in by ``colour_weight`` (:mod:`.views`).
+    finder's answer, with the taught appearance weighed in by ``rule`` (:mod:`.views`).
     """
     batch = collate(pairs)
     with torch.inference_mode():
-        taught, found = teach_then_find(net, batch.exemplar, batch.search, views, colour_weight)
+        taught, found = teach_then_find(net, batch.exemplar, batch.search, views, rule)
     rows = []
     for index, pair in enumerate(pairs):
         shape = pair.exemplar.shape[:2]

@@ -23,8 +23,9 @@ feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see
 
 Objects must appear at the training scale (``PointingModel.scene.object_size_px``). Teach and
 find combine ``PointingModel.views`` mirrored views of each image (:mod:`.views`); a taught
-feature holds one vector per view, then the object's colour histogram (:mod:`.colours`), which
-find weighs in by the weights file's ``colour_weight``.
+feature holds one vector per view, then the object's colour histogram (:mod:`.colours`) and its
+pixels (:mod:`.patches`), which find weighs in by the weights file's rule
+(:class:`~.views.FinderRule`).
 A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
@@ -40,13 +41,16 @@ import torch
 
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.colours import BINS as COLOUR_BINS
+from pointing_teach.vision.patches import RADIUS_PX as PATCH_RADIUS_PX
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import check_views, find_views, teach_views
-from pointing_teach.vision.weights_io import load_weights, scene_from_dict
+from pointing_teach.vision.weights_io import finder_rule, load_weights, scene_from_dict
 
 CONFIDENCE_RADIUS_CELLS = 1.5
+COLOUR_DIM = COLOUR_BINS ** 3
+PATCH_SIDE = 2 * PATCH_RADIUS_PX + 1
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,7 @@ class TeachResult:
 
     pixel: Tuple[float, float]
     confidence: float
-    feature: np.ndarray  # (views * D + 64,) float32: f of each view, then the colour histogram
+    feature: np.ndarray  # (views * D + 64 + 867,) float32: f of each view, colours, pixels
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
     attention: np.ndarray  # x_o*, combined over the views
@@ -109,12 +113,12 @@ class PointingModel:
         self.scene: SceneConfig = scene_from_dict(info['scene'])
         self.threshold = float(info['threshold'])
         self.views = check_views(int(info['views']) if views is None else views)
-        self.colour_weight = float(info['colour_weight'])
+        self.rule = finder_rule(info)
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
         self.network_dim = self.views * int(net.feature_dim)
-        self.feature_dim = self.network_dim + COLOUR_BINS ** 3
+        self.feature_dim = self.network_dim + COLOUR_DIM + 3 * PATCH_SIDE ** 2
         self.input_scale = {'native_size': self.scene.image_size,
                             'object_size_px': self.scene.object_size_px,
                             'hand_size_px': self.scene.hand_size_px}
@@ -139,7 +143,8 @@ class PointingModel:
         return TeachResult(
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
-            feature=torch.cat([out['feature'][0], out['colour'][0]]).numpy().astype(np.float32),
+            feature=torch.cat([out['feature'][0], out['colour'][0], out['patch'][0].flatten()]
+                              ).numpy().astype(np.float32),
             hand_pixel=(float(hand[0]), float(hand[1])),
             hand_angle_deg=float(circular_mean_deg(out['p_o'][0].numpy())),
             attention=attention, modulation=out['x_m'][0].numpy(),
@@ -152,10 +157,12 @@ class PointingModel:
         if feature.shape != (self.feature_dim,):
             raise ValueError('expected a feature of shape (%d,), got %s'
                              % (self.feature_dim, feature.shape))
-        vector = torch.from_numpy(feature)[None]
+        network, colour, patch = torch.from_numpy(feature)[None].split(
+            [self.network_dim, COLOUR_DIM, 3 * PATCH_SIDE ** 2], 1)
+        taught = {'feature': network, 'colour': colour,
+                  'patch': patch.view(1, 3, PATCH_SIDE, PATCH_SIDE)}
         with torch.inference_mode():
-            out = find_views(self.net, to_tensor([image_rgb]), vector[:, :self.network_dim],
-                             self.views, vector[:, self.network_dim:], self.colour_weight)
+            out = find_views(self.net, to_tensor([image_rgb]), taught, self.views, self.rule)
         pixel = out['peak_xy'][0].numpy()
         confidence = float(out['presence'][0])
         return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,

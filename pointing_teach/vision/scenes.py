@@ -63,6 +63,11 @@ class SceneConfig:
     cone_half_angle_deg: float = 25.0  # no distractor centre this close to the pointing ray
     attempts: int = 200
 
+    @property
+    def object_size_ratio(self) -> float:
+        """The largest ratio between one object's sizes in an exemplar and its search scene."""
+        return self.object_size_px[1] / self.object_size_px[0]
+
 
 @dataclass(frozen=True)
 class Recolouring:

@@ -56,15 +56,17 @@ from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
-from pointing_teach.vision.views import check_views, teach_then_find
+from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
 SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is calibrated for them
-# How much the finder weighs colours into its choice among candidates (views.py); placed on
-# training-split pairs (docs/vision.md). The threshold is calibrated for it too.
+# How much the finder weighs the taught colours and pixels into its choice among candidates
+# (views.py); placed on training-split pairs (docs/vision.md). The threshold is calibrated for
+# them too.
 SHIPPED_COLOUR_WEIGHT = 0.6
+SHIPPED_PATCH_WEIGHT = 0.5
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -447,7 +449,7 @@ def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
 
 
 def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int, samples: int,
-                    present: bool, views: int, colour_weight: float,
+                    present: bool, views: int, rule: FinderRule,
                     batch_size: int = 50) -> np.ndarray:
     """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
     scores = []
@@ -455,7 +457,7 @@ def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int
         for first in range(0, samples, batch_size):
             batch = collate([generator.pair(seed, i, present)
                              for i in range(first, min(first + batch_size, samples))])
-            _, found = teach_then_find(model, batch.exemplar, batch.search, views, colour_weight)
+            _, found = teach_then_find(model, batch.exemplar, batch.search, views, rule)
             scores.append(found['presence'].numpy())
     return np.concatenate(scores)
 
@@ -493,6 +495,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--colour-weight', type=float, default=SHIPPED_COLOUR_WEIGHT,
                         help='how much the finder weighs colours in, 0 for not at all; the '
                              'presence threshold is calibrated for it (default %(default)s)')
+    parser.add_argument('--patch-weight', type=float, default=SHIPPED_PATCH_WEIGHT,
+                        help="how much the finder weighs the taught object's pixels in, 0 for "
+                             'not at all; the presence threshold is calibrated for it (default '
+                             '%(default)s)')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         default=[end for end, _ in defaults.curriculum],
                         help='steps with no / one exemplar distractor (default %(default)s)')
@@ -506,7 +512,7 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
 
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
            scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool,
-           views: int, colour_weight: float) -> None:
+           views: int, rule: FinderRule) -> None:
     """Calibrate the threshold for the matching rule, then write weights, metrics, curves."""
     model = result['model']
     threshold = 0.5
@@ -515,15 +521,15 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         threshold = calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, colour_weight),
-            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, colour_weight))
+            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, rule),
+            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, rule))
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
     else:
-        views, colour_weight = 1, 0.0  # the regression baselines neither teach nor find
+        views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
-        save_weights(path, model, scene, threshold, metrics, views, colour_weight)
+        save_weights(path, model, scene, threshold, metrics, views, rule)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
     plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
@@ -541,11 +547,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % error)
         return 1
-    if not 0 <= args.colour_weight < float('inf'):
-        sys.stderr.write('train: error: --colour-weight must be a finite number >= 0, not %s\n'
-                         % args.colour_weight)
-        return 1
     scene = SceneConfig()
+    try:
+        rule = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio)
+    except ValueError as error:
+        sys.stderr.write('train: error: --%s\n' % str(error).replace('_', '-', 1))
+        return 1
     curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
     try:
         train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
@@ -568,7 +575,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
             finish(result, config, train_config, scene, generator, out_dir,
-                   args.ship and args.baselines is None, args.views, args.colour_weight)
+                   args.ship and args.baselines is None, args.views, rule)
     except (AssetError, ValueError, OSError) as error:
         sys.stderr.write('train: error: %s\n' % error)
         return 1

@@ -26,25 +26,29 @@ weights). ``views`` mirrored copies run as one batch: view 0 is the image itself
   similarity (f applied as a 1x1 filter to the unit-length features), and the similarity
   maps are averaged. The cosine also serves the presence score; on the held-out test pairs it
   locates better than the raw dot product the finder is trained with (docs/vision.md).
-- colour: teach also returns the colour histogram (:mod:`.colours`) of the image around the
-  object's location. Given it and a ``colour_weight`` w, find scores its ``CANDIDATES`` best
-  local maxima of the similarity s by (s + w i) / (1 + w), with i the intersection of their
-  colour histogram with the taught one (both s and i are 1 for a perfect match), and answers
-  with the best: its location, and its score for the presence. Without colours the answer is
-  the highest similarity.
+- appearance: teach also returns the colour histogram (:mod:`.colours`) and the pixels
+  (:mod:`.patches`) of the image around the object's location. A :class:`FinderRule` with
+  weights w_c, w_p makes find score its ``CANDIDATES`` best local maxima of the similarity s by
+  (s + w_c i + w_p c) / (1 + w_c + w_p), with i the intersection of their colour histogram with
+  the taught one and c the best correlation of the taught pixels around them (s, i and c are
+  all 1 for a perfect match), and answer with the best: its location, and its score for the
+  presence. With both weights 0 the answer is the highest similarity.
 
 Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
 pixel, so a mirrored feature map lines up with the original cell for cell; the map size and
 the cell centres are those of the uncropped image.
 """
 
-from typing import Dict, Optional, Tuple
+import math
+from dataclasses import dataclass
+from typing import Dict, Mapping, Tuple
 
 import torch
 import torch.nn.functional as F
 
 from pointing_teach.vision.colours import colour_histograms, histogram_intersection
 from pointing_teach.vision.model import peak_soft_argmax, soft_argmax, spatial_softmax
+from pointing_teach.vision.patches import object_patches, patch_correlation
 
 MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
 # Sharpness of the softmax over the averaged cosine similarity: it only shapes the
@@ -56,6 +60,32 @@ SIMILARITY_SHARPNESS = 20.0
 # the (2 CANDIDATE_SEPARATION + 1)^2 cells around it (7 x 7 cells, 28 px: about an object).
 CANDIDATES = 3
 CANDIDATE_SEPARATION = 3
+
+
+@dataclass(frozen=True)
+class FinderRule:
+    """How find scores its candidates (module docstring); a weights file's threshold holds for one.
+
+    ``colour_weight`` and ``patch_weight`` weigh the taught colours and pixels in (0: not at
+    all); ``max_scale`` is the largest size ratio, either way, that the pixels are compared at.
+    """
+
+    colour_weight: float = 0.0
+    patch_weight: float = 0.0
+    max_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ('colour_weight', 'patch_weight'):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError('%s must be a finite number >= 0, not %r' % (name, value))
+        if not (isinstance(self.max_scale, (int, float)) and 1 <= self.max_scale < math.inf):
+            raise ValueError('max_scale must be a finite number >= 1, not %r' % self.max_scale)
+
+    @property
+    def weighs_appearance(self) -> bool:
+        """Whether find chooses among candidates by more than the similarity."""
+        return bool(self.colour_weight or self.patch_weight)
 
 
 def candidate_peaks(similarity: torch.Tensor, count: int = CANDIDATES,
@@ -101,8 +131,8 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
     """Return :meth:`PointingNet.teach` combined over ``views`` mirrors of images (B, 3, H, W).
 
     ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention,
-    ``feature`` is (B, views * D) and ``colour`` (B, M) the colour histogram at ``peak_xy``;
-    the other maps are those of view 0.
+    ``feature`` is (B, views * D), ``colour`` (B, M) the colour histogram and ``patch``
+    (B, 3, S, S) the pixels at ``peak_xy``; the other maps are those of view 0.
     """
     batch = images.shape[0]
     out = net.teach(mirrored(symmetric_crop(images), check_views(views)))
@@ -114,29 +144,29 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
     combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
                     feature=out['feature'].view(views, batch, -1).transpose(0, 1)
                     .reshape(batch, -1),
-                    colour=colour_histograms(images, peak_xy[:, None])[:, 0])
+                    colour=colour_histograms(images, peak_xy[:, None])[:, 0],
+                    patch=object_patches(images, peak_xy))
     return combined
 
 
-def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tensor,
-               views: int, colours: Optional[torch.Tensor] = None,
-               colour_weight: float = 0.0) -> Dict[str, torch.Tensor]:
-    """Locate the objects of ``features`` (B, views * D) in images (B, 3, H, W).
+def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, torch.Tensor],
+               views: int, rule: FinderRule = FinderRule()) -> Dict[str, torch.Tensor]:
+    """Locate the objects taught by :func:`teach_views` in images (B, 3, H, W).
 
-    ``colours`` (B, M) are the objects' taught colour histograms, weighed in by
-    ``colour_weight`` (module docstring). Returns ``response`` (B, h, w), the cosine similarity
-    averaged over the views, its softmax ``attention``, ``target_xy`` (its global soft-argmax)
-    and ``peak_xy`` (B, 2), the answer's location, and ``presence`` (B,) in [0, 1] from the
-    answer's score.
+    ``taught`` holds their ``feature`` (B, views * D) and, where ``rule`` weighs them in, their
+    ``colour`` (B, M) and ``patch`` (B, 3, S, S). Returns ``response`` (B, h, w), the cosine
+    similarity averaged over the views, its softmax ``attention``, ``target_xy`` (its global
+    soft-argmax) and ``peak_xy`` (B, 2), the answer's location, and ``presence`` (B,) in
+    [0, 1] from the answer's score.
     """
     batch = images.shape[0]
     x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
-    per_view = features.view(batch, views, -1).transpose(0, 1).reshape(views * batch, -1)
+    per_view = taught['feature'].view(batch, views, -1).transpose(0, 1).reshape(views * batch, -1)
     cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
                           F.normalize(per_view, dim=1))
     similarity = unmirrored(cosine, views).mean(0)
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
-    if colours is None or not colour_weight:
+    if not rule.weighs_appearance:
         peak_xy = peak_soft_argmax(attention)
         best = similarity.flatten(1).max(1).values
     else:
@@ -144,9 +174,14 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tenso
         count = cells.shape[1]
         points = peak_soft_argmax(attention.repeat_interleave(count, 0),
                                   peak=cells.flatten()).view(batch, count, 2)
-        scores = (values + colour_weight * histogram_intersection(
-            colour_histograms(images, points), colours[:, None])) / (1.0 + colour_weight)
-        best, chosen = scores.max(1)
+        scores = values
+        if rule.colour_weight:
+            scores = scores + rule.colour_weight * histogram_intersection(
+                colour_histograms(images, points), taught['colour'][:, None])
+        if rule.patch_weight:
+            scores = scores + rule.patch_weight * patch_correlation(
+                images, points, taught['patch'], rule.max_scale)
+        best, chosen = (scores / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
         peak_xy = points[torch.arange(batch), chosen]
     return {'response': similarity, 'attention': attention,
             'target_xy': soft_argmax(attention), 'peak_xy': peak_xy,
@@ -154,9 +189,8 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, features: torch.Tenso
 
 
 def teach_then_find(net: torch.nn.Module, exemplars: torch.Tensor, searches: torch.Tensor,
-                    views: int, colour_weight: float = 0.0
+                    views: int, rule: FinderRule = FinderRule()
                     ) -> Tuple[Dict[str, torch.Tensor], Dict[str, torch.Tensor]]:
     """Teach the objects of exemplars (B, 3, H, W), find them in searches; return both results."""
     taught = teach_views(net, exemplars, views)
-    return taught, find_views(net, searches, taught['feature'], views, taught['colour'],
-                              colour_weight)
+    return taught, find_views(net, searches, taught, views, rule)

@@ -17,8 +17,9 @@
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
-``colour_weight`` (how much the finder weighs colours in; the threshold is calibrated for it
-and the views), ``metrics`` (training and evaluation figures) and ``state_dict``.
+``colour_weight``, ``patch_weight`` and ``max_scale`` (the :class:`~.views.FinderRule` by which
+the finder weighs the taught colours and pixels in; the threshold is calibrated for it and the
+views), ``metrics`` (training and evaluation figures) and ``state_dict``.
 """
 
 import dataclasses
@@ -31,6 +32,7 @@ from torch import nn
 
 from pointing_teach.vision.model import build_model, ModelConfig, use_precision
 from pointing_teach.vision.scenes import SceneConfig
+from pointing_teach.vision.views import FinderRule
 
 FORMAT = 2  # 2: inputs centred in the backbone
 SHIPPED = os.path.join(os.path.dirname(__file__), 'weights', 'pointing_model.pt')
@@ -55,15 +57,17 @@ def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
 
 
 def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: float,
-                 metrics: Dict[str, Any], views: int = 1, colour_weight: float = 0.0) -> None:
+                 metrics: Dict[str, Any], views: int = 1, rule: FinderRule = FinderRule()
+                 ) -> None:
     """Write ``model`` with its configs, presence threshold, matching rule and metrics.
 
-    The threshold holds for the rule: ``views`` and ``colour_weight`` (:mod:`.views`).
+    The threshold holds for the rule: ``views`` and ``rule`` (:mod:`.views`).
     """
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
                 'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
-                'views': int(views), 'colour_weight': float(colour_weight),
+                'views': int(views), **{name: float(value) for name, value
+                                        in dataclasses.asdict(rule).items()},
                 'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
@@ -109,8 +113,16 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     model.eval()
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
     info['precision'] = use_precision(model, precision)
-    # Older files' thresholds were calibrated for one view, then without colours.
+    # Older files' thresholds were calibrated for one view, then without colours, then
+    # without pixels.
     info.setdefault('views', 1)
-    info.setdefault('colour_weight', 0.0)
+    for name, value in dataclasses.asdict(FinderRule()).items():
+        info.setdefault(name, value)
     info['sha256'] = file_sha256(path)
     return model, info
+
+
+def finder_rule(info: Dict[str, Any]) -> FinderRule:
+    """Return the :class:`FinderRule` of a :func:`load_weights` info dict."""
+    return FinderRule(**{field.name: info[field.name]
+                         for field in dataclasses.fields(FinderRule)})

@@ -1,0 +1,113 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The taught object's pixels, correlated with the image around the finder's candidates.
+
+Teach keeps the square of (2 ``RADIUS_PX`` + 1)^2 pixels centred on the object's location (the
+middle of an object of the training scale, 22-30 px). Find samples the search image around a
+candidate on grids of several steps, one per size ratio the object may have between the two
+images (up to ``max_scale`` either way), and correlates each with the taught square at every
+shift of up to ``SHIFT_PX`` grid steps; the answer is the best correlation. The correlation is
+zero-normalised per channel and summed over R, G and B, so it ignores brightness and contrast and
+is 1 for the same pixels. Why: the look-alikes that pass for a taught object are mostly other
+emojis of its kind (another person of the same skin tone) whose feature vectors and colours are
+close; their pixels still differ (docs/vision.md). The object must keep its orientation between
+teach and find: the squares are not turned.
+
+Images are (B, 3, H, W) in [0, 1] and points (x, y) in continuous pixels (pixel (col, row) is
+centred on (col + 0.5, row + 0.5)); samples outside an image repeat its border.
+"""
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+RADIUS_PX = 8
+SHIFT_PX = 4
+SCALE_STEPS = 9
+# Below this spread (the root of the summed squared deviations, in units of the [0, 1] pixel
+# range) a square has no pattern to correlate, and its correlation is 0: one 8-bit step on one
+# pixel is 0.004.
+_FLAT = 1e-3
+
+
+def sampled_squares(images: torch.Tensor, centres: torch.Tensor, half: int,
+                    step: torch.Tensor) -> torch.Tensor:
+    """Return (B, N, 3, S, S), S = 2 half + 1: images sampled bilinearly around centres (B, N, 2).
+
+    ``step`` (N,) is each square's grid step in pixels (1 samples the image at its own scale).
+    """
+    batch, count = centres.shape[:2]
+    height, width = images.shape[-2:]
+    side = 2 * half + 1
+    offsets = torch.arange(-half, half + 1, dtype=images.dtype, device=images.device)
+    offsets = offsets[None, :] * step[:, None].to(images.dtype)  # (N, S)
+    xs = (centres[..., 0, None] + offsets) * (2.0 / width) - 1.0  # (B, N, S)
+    ys = (centres[..., 1, None] + offsets) * (2.0 / height) - 1.0
+    grid = torch.stack([xs[:, :, None, :].expand(-1, -1, side, -1),
+                        ys[:, :, :, None].expand(-1, -1, -1, side)], -1)  # (B, N, S, S, 2)
+    squares = F.grid_sample(images, grid.view(batch, count * side, side, 2),
+                            mode='bilinear', padding_mode='border', align_corners=False)
+    return squares.view(batch, 3, count, side, side).transpose(1, 2)
+
+
+def object_patches(images: torch.Tensor, points: torch.Tensor,
+                   radius_px: int = RADIUS_PX) -> torch.Tensor:
+    """Return (B, 3, S, S), S = 2 radius_px + 1: the pixels of images around points (B, 2)."""
+    return sampled_squares(images, points[:, None], radius_px, images.new_ones(1))[:, 0]
+
+
+def size_ratios(max_scale: float, steps: int = SCALE_STEPS) -> torch.Tensor:
+    """Return the ``steps`` ratios spaced evenly in log from 1 / max_scale to max_scale.
+
+    A ``max_scale`` of 1 (objects keep their size) gives the single ratio 1.
+    """
+    if not 1.0 <= max_scale < float('inf'):
+        raise ValueError('max_scale must be a finite number >= 1, not %r' % max_scale)
+    if max_scale == 1.0:
+        return torch.ones(1)
+    return torch.linspace(-math.log(max_scale), math.log(max_scale), steps).exp()
+
+
+def patch_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch.Tensor,
+                      max_scale: float = 1.0, shift_px: int = SHIFT_PX) -> torch.Tensor:
+    """Return (B, K): the best correlation of patches (B, 3, S, S) around points (B, K, 2).
+
+    The best over the size ratios of :func:`size_ratios` and the shifts of up to ``shift_px``
+    grid steps (module docstring); in [-1, 1].
+    """
+    batch, count = points.shape[:2]
+    side = patches.shape[-1]
+    ratios = size_ratios(max_scale).to(images.device)
+    regions = sampled_squares(images, points.repeat_interleave(len(ratios), 1),
+                              (side - 1) // 2 + shift_px, ratios.repeat(count))
+    regions = regions.reshape(-1, 3, *regions.shape[-2:])  # (B * K * Z, 3, L, L)
+    template = patches - patches.mean((-2, -1), keepdim=True)
+    per_region = len(regions) // batch
+    kernels = template.repeat_interleave(per_region, 0).reshape(-1, 1, side, side)
+    cross = F.conv2d(regions.reshape(1, -1, *regions.shape[-2:]), kernels,
+                     groups=len(kernels)).view(len(regions), 3, -1).sum(1)
+    # Each window's sums of the pixels and of their squares, per channel. A grouped convolution
+    # with a box kernel: avg_pool2d over 17 x 17 windows took six times as long on these CPUs.
+    both = torch.cat([regions, regions * regions], 1)
+    box = both.new_ones(both.shape[1] * len(both), 1, side, side)
+    sums = F.conv2d(both.reshape(1, -1, *both.shape[-2:]), box, groups=len(box)).view(
+        len(regions), 2, 3, -1)
+    spread = (sums[:, 1] - sums[:, 0] * sums[:, 0] / (side * side)).clamp(min=0).sum(1).sqrt()
+    norm = template.flatten(1).norm(dim=1).repeat_interleave(per_region)[:, None]
+    correlation = torch.where((spread > _FLAT) & (norm > _FLAT),
+                              cross / (spread * norm).clamp(min=_FLAT * _FLAT),
+                              torch.zeros_like(cross))
+    return correlation.max(1).values.view(batch, count, -1).max(2).values
