@@ -14,13 +14,16 @@
 
 """What every executable shares: localhost discovery by default, a clean start and shutdown."""
 
+import gc
 import os
 import subprocess
 import sys
 import threading
 import time
 
+import pytest
 import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from std_msgs.msg import String
 
@@ -74,3 +77,32 @@ def test_shutdown_waits_for_a_running_callback_before_nodes_go(ros_context):
     assert shutdown_executor(executor, spinner, timeout_s=5.0)
     node.destroy_node()
     assert outcome[:1] == ['published'] and not spinner.is_alive()
+
+
+@pytest.mark.filterwarnings('ignore:MultiThreadedExecutor is used with a single thread')
+def test_callbacks_still_queued_at_shutdown_run_without_a_destroyed_guard_condition(
+        ros_context, capsys):
+    node = rclpy.create_node('queued_timers', context=ros_context)
+    started, ran = threading.Event(), []
+
+    def slow() -> None:
+        started.set()
+        time.sleep(0.3)
+        ran.append('slow')
+    # Two callback groups and one worker thread: the fast timer's callback waits in the pool
+    # while the slow one runs, and is still queued when the executor is shut down.
+    node.create_timer(0.01, slow, callback_group=MutuallyExclusiveCallbackGroup())
+    node.create_timer(0.01, lambda: ran.append('fast'),
+                      callback_group=MutuallyExclusiveCallbackGroup())
+    executor = MultiThreadedExecutor(num_threads=1, context=ros_context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    assert started.wait(5.0)
+    time.sleep(0.05)  # the fast timer is due: its callback is queued behind the slow one
+    assert shutdown_executor(executor, spinner, timeout_s=5.0)
+    node.destroy_node()
+    del executor
+    gc.collect()  # a task that failed says so when it is collected
+    assert 'slow' in ran and 'fast' in ran
+    assert 'never retrieved' not in capsys.readouterr().err

@@ -16,6 +16,7 @@
 
 import os
 import threading
+import time
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
@@ -40,22 +41,42 @@ def shutdown_executor(executor: Executor, spinner: Optional[threading.Thread] = 
     """Stop ``executor`` and wait up to ``timeout_s`` for the callbacks it is still running.
 
     Call it before destroying the nodes. Jazzy's ``Executor.shutdown`` returns without waiting
-    (its wait is skipped once the shutdown flag is set), and its MultiThreadedExecutor leaves
-    the worker pool running (rclpy#1309 added the wait after the Jazzy wheels were built); a node
-    destroyed under a running callback ends in "cannot use Destroyable because destruction was
-    requested". ``spinner`` is the thread running ``executor.spin()``, if not this one. Returns
-    whether everything stopped in time.
+    (its wait is skipped once the shutdown flag is set) and destroys its guard condition at
+    once, and its MultiThreadedExecutor leaves the worker pool running (rclpy#1309 added the
+    wait after the Jazzy wheels were built). A node destroyed under a running callback ends in
+    "cannot use Destroyable because destruction was requested", and so does every callback
+    still queued in the pool when the guard condition goes: each triggers it before running
+    ("The following exception was never retrieved"). So the spin loops are stopped first, the
+    pool is drained, and the executor is shut down last. ``spinner`` is the thread running
+    ``executor.spin()``, if not this one. Returns whether everything stopped in time.
     """
-    executor.shutdown()
+    deadline = time.monotonic() + timeout_s
+    stop_spinning(executor)
     waiters = [spinner] if spinner is not None else []
     pool = getattr(executor, '_executor', None)  # MultiThreadedExecutor's ThreadPoolExecutor
-    if pool is not None:
-        waiter = threading.Thread(target=pool.shutdown, daemon=True)
-        waiter.start()
-        waiters.append(waiter)
     for waiter in waiters:
-        waiter.join(timeout_s)
+        waiter.join(max(0.0, deadline - time.monotonic()))
+    if pool is not None and not any(waiter.is_alive() for waiter in waiters):
+        drain = threading.Thread(target=pool.shutdown, daemon=True)
+        drain.start()
+        drain.join(max(0.0, deadline - time.monotonic()))
+        waiters.append(drain)
+    executor.shutdown()
     return not any(waiter.is_alive() for waiter in waiters)
+
+
+def stop_spinning(executor: Executor) -> None:
+    """Make ``executor``'s spin loops return, keeping the guard condition its callbacks trigger.
+
+    What Jazzy's ``Executor.shutdown`` does before it destroys that guard condition; an rclpy
+    without these attributes is left to its own ``shutdown``.
+    """
+    lock, guard = getattr(executor, '_shutdown_lock', None), getattr(executor, '_guard', None)
+    if lock is None or guard is None or not hasattr(executor, '_is_shutdown'):
+        return
+    with lock:
+        executor._is_shutdown = True
+    guard.trigger()
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
