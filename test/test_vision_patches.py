@@ -19,18 +19,36 @@ import math
 import pytest
 import torch
 
-from pointing_teach.vision.patches import (object_patches, patch_correlation, RADIUS_PX,
-                                           size_ratios)
+from pointing_teach.vision.patches import (foreground_masks, object_patches, patch_correlation,
+                                           RADIUS_PX, size_ratios)
+
+HEIGHT, WIDTH = 80, 90
 
 
-def pattern(centre: tuple, scale: float = 1.0, height: int = 80, width: int = 90) -> torch.Tensor:
-    """A smooth coloured pattern (1, 3, H, W) around ``centre``, ``scale`` times its own size."""
-    ys, xs = torch.meshgrid(torch.arange(height) + 0.5, torch.arange(width) + 0.5, indexing='ij')
+def backdrop(rgb: tuple, ramp: float = 0.0) -> torch.Tensor:
+    """A (1, 3, H, W) surface of one colour, brightening by ``ramp`` from left to right."""
+    xs = torch.linspace(0.0, ramp, WIDTH)[None, None, None, :]
+    return (torch.tensor(rgb)[None, :, None, None] + xs).expand(1, 3, HEIGHT, WIDTH).clone()
+
+
+def with_object(image: torch.Tensor, centre: tuple, scale: float = 1.0,
+                stripe: bool = True) -> torch.Tensor:
+    """Paint a 22 px disc ``scale`` times its size at ``centre``: a red-green ramp, a blue half
+    and (``stripe``) a dark stripe across its top, as an emoji has parts."""
+    ys, xs = torch.meshgrid(torch.arange(HEIGHT) + 0.5, torch.arange(WIDTH) + 0.5, indexing='ij')
     u, v = (xs - centre[0]) / scale, (ys - centre[1]) / scale
-    blob = torch.exp(-(u * u + (v - 2) ** 2) / 30.0)
-    return torch.stack([0.5 + 0.4 * blob * torch.cos(u / 3.0),
-                        0.3 + 0.5 * blob * torch.sin(v / 2.5),
-                        0.2 + 0.3 * torch.exp(-((u + 4) ** 2 + v * v) / 12.0)])[None]
+    inside = u * u + v * v <= 11.0 ** 2
+    colour = torch.stack([torch.full_like(u, 0.85), 0.2 + 0.6 * (u + 11) / 22,
+                          torch.where(v > 0, 0.8, 0.2)])
+    if stripe:
+        colour = torch.where(((v > -8) & (v < -5))[None], torch.tensor(0.05), colour)
+    out = image.clone()
+    out[0] = torch.where(inside[None], colour, image[0])
+    return out
+
+
+def taught_patch(image: torch.Tensor, centre: tuple) -> torch.Tensor:
+    return object_patches(image, torch.tensor([centre]))
 
 
 def correlation(image: torch.Tensor, patch: torch.Tensor, point: tuple,
@@ -38,44 +56,58 @@ def correlation(image: torch.Tensor, patch: torch.Tensor, point: tuple,
     return float(patch_correlation(image, torch.tensor([[point]]), patch, max_scale)[0, 0])
 
 
+GREY = (0.45, 0.45, 0.45)
+
+
 def test_a_patch_holds_the_pixels_around_a_pixel_centre() -> None:
-    image = torch.rand(1, 3, 30, 40)
-    patch = object_patches(image, torch.tensor([[20.5, 12.5]]))
+    image = torch.rand(1, 3, HEIGHT, WIDTH)
+    patch = object_patches(image, torch.tensor([[40.5, 30.5]]))
     side = 2 * RADIUS_PX + 1
     assert patch.shape == (1, 3, side, side)
-    assert torch.allclose(patch[0], image[0, :, 4:21, 12:29], atol=1e-5)
+    assert torch.allclose(patch[0], image[0, :, 16:45, 26:55], atol=1e-5)
 
 
-def test_the_taught_pixels_correlate_fully_where_they_moved_within_the_shifts() -> None:
-    taught = pattern((40.0, 40.0))
-    patch = object_patches(taught, torch.tensor([[40.0, 40.0]]))
-    moved = pattern((47.0, 38.0))
-    # The candidate lies 3 px right and 2 px up of the pattern's centre: within 4 px.
-    assert correlation(moved, patch, (44.0, 40.0)) == pytest.approx(1.0, abs=1e-4)
-    assert correlation(moved, patch, (37.0, 38.0)) < 0.9  # 10 px off
+def test_the_foreground_is_the_object_and_a_flat_square_is_taken_whole() -> None:
+    image = with_object(backdrop(GREY), (40.0, 40.0))
+    mask = foreground_masks(taught_patch(image, (40.0, 40.0)))[0]
+    truth = (with_object(backdrop((0.0, 0.0, 0.0)), (40.0, 40.0), stripe=False)
+             != 0).any(1)[0, 26:55, 26:55].float()
+    assert float((mask * truth).sum() / torch.maximum(mask, truth).sum()) > 0.9  # IoU
+    assert foreground_masks(taught_patch(backdrop(GREY), (40.0, 40.0))).min() == 1.0
+
+
+def test_the_taught_object_correlates_fully_on_another_surface_and_a_lookalike_does_not() -> None:
+    patch = taught_patch(with_object(backdrop(GREY), (40.0, 40.0)), (40.0, 40.0))
+    elsewhere = with_object(backdrop((0.1, 0.5, 0.3), ramp=0.3), (45.0, 38.0))
+    # Bilinear samples between pixel centres blend the disc's edge with its surface.
+    assert correlation(elsewhere, patch, (45.0, 38.0)) == pytest.approx(1.0, abs=0.01)
+    assert correlation(elsewhere, patch, (48.0, 41.0)) == pytest.approx(1.0, abs=0.01)  # 3 px
+    assert correlation(elsewhere, patch, (55.0, 38.0)) < 0.9  # 10 px off
+    plain = with_object(backdrop(GREY), (40.0, 40.0), stripe=False)  # no stripe on top
+    assert correlation(plain, patch, (40.0, 40.0)) < 0.9
 
 
 def test_brightness_and_contrast_do_not_change_the_correlation() -> None:
-    taught = pattern((40.0, 40.0))
-    patch = object_patches(taught, torch.tensor([[40.0, 40.0]]))
-    assert correlation(0.5 * taught + 0.2, patch, (40.0, 40.0)) == pytest.approx(1.0, abs=1e-4)
+    taught = with_object(backdrop(GREY), (40.0, 40.0))
+    patch = taught_patch(taught, (40.0, 40.0))
+    assert correlation(0.5 * taught + 0.2, patch, (40.0, 40.0)) == pytest.approx(1.0, abs=1e-3)
     assert correlation(1.0 - taught, patch, (40.0, 40.0)) < 0.5  # a negative is no match
 
 
 def test_a_larger_object_is_matched_within_the_size_ratios() -> None:
-    patch = object_patches(pattern((40.0, 40.0)), torch.tensor([[40.0, 40.0]]))
-    larger = pattern((45.0, 40.0), scale=1.3)
+    patch = taught_patch(with_object(backdrop(GREY), (40.0, 40.0)), (40.0, 40.0))
+    larger = with_object(backdrop(GREY), (45.0, 40.0), scale=1.3)
     at_one_size = correlation(larger, patch, (45.0, 40.0))
     over_sizes = correlation(larger, patch, (45.0, 40.0), max_scale=1.36)
-    assert over_sizes > 0.99 and at_one_size < over_sizes - 0.02
+    assert over_sizes > 0.95 and at_one_size < over_sizes - 0.03
 
 
 def test_flat_pixels_correlate_zero_and_points_off_the_image_are_finite() -> None:
-    flat = torch.full((1, 3, 40, 40), 0.3)
-    patch = object_patches(flat, torch.tensor([[20.0, 20.0]]))
-    assert correlation(pattern((20.0, 20.0), height=40, width=40), patch, (20.0, 20.0)) == 0.0
-    edge = object_patches(pattern((20.0, 20.0), height=40, width=40), torch.tensor([[20.0, 20.0]]))
-    assert math.isfinite(correlation(flat, edge, (-30.0, 55.0)))
+    flat = backdrop(GREY)
+    patch = taught_patch(flat, (40.0, 40.0))
+    assert correlation(with_object(flat, (40.0, 40.0)), patch, (40.0, 40.0)) == 0.0
+    edge = taught_patch(with_object(flat, (40.0, 40.0)), (40.0, 40.0))
+    assert math.isfinite(correlation(flat, edge, (-30.0, 95.0)))
 
 
 def test_size_ratios_are_spaced_in_log_either_way() -> None:

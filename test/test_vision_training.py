@@ -181,16 +181,17 @@ def tiny_weights(tmp_path) -> str:
 def test_inference_api_on_camera_frames(tiny_weights, views) -> None:
     model = PointingModel.load(tiny_weights, views=views)
     # The network's 64 values per view, the 4 x 4 x 4 bins of the colour histogram, then the
-    # 3 x 17 x 17 pixels around the object.
-    size = 64 * views + 64 + 867
+    # 3 x 29 x 29 pixels around the object.
+    pixels = 3 * 29 * 29
+    size = 64 * views + 64 + pixels
     assert len(model.weights_sha256) == 64 and model.feature_dim == size
     frame = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
     taught = model.teach(frame)
     assert taught.feature.shape == (size,) and taught.feature.dtype == np.float32
     point = torch.tensor([taught.pixel])
-    assert taught.feature[-931:-867] == pytest.approx(colour_histograms(
+    assert taught.feature[-pixels - 64:-pixels] == pytest.approx(colour_histograms(
         to_tensor([frame]), point[None])[0, 0].numpy(), abs=1e-6)
-    assert taught.feature[-867:] == pytest.approx(
+    assert taught.feature[-pixels:] == pytest.approx(
         object_patches(to_tensor([frame]), point)[0].flatten().numpy(), abs=1e-5)
     assert taught.attention.shape == taught.modulation.shape == taught.objectness.shape == (
         110, 150)

@@ -23,7 +23,7 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.patches import object_patches
+from pointing_teach.vision.patches import object_patches, RADIUS_PX as PATCH_RADIUS_PX
 from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, FinderRule,
                                          mirrored, MIRRORS, symmetric_crop, teach_views,
                                          unmirrored)
@@ -99,7 +99,7 @@ def test_weights_carry_their_matching_rule_and_older_files_read_as_one_view_with
     save_weights(two, net, SceneConfig(), 0.5, {}, views=2, rule=rule)
     model = PointingModel.load(two)
     assert model.views == 2 and model.rule == rule
-    appearance = COLOUR_BINS ** 3 + 3 * 17 * 17
+    appearance = COLOUR_BINS ** 3 + 3 * (2 * PATCH_RADIUS_PX + 1) ** 2
     assert model.feature_dim == 2 * net.feature_dim + appearance
     assert PointingModel.load(two, views=4).feature_dim == 4 * net.feature_dim + appearance
     older = str(tmp_path / 'older.pt')

@@ -62,7 +62,7 @@ class TeachResult:
 
     pixel: Tuple[float, float]
     confidence: float
-    feature: np.ndarray  # (views * D + 64 + 867,) float32: f of each view, colours, pixels
+    feature: np.ndarray  # (views * D + 64 + 2523,) float32: f of each view, colours, pixels
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
     attention: np.ndarray  # x_o*, combined over the views

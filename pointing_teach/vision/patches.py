@@ -14,16 +14,20 @@
 
 """The taught object's pixels, correlated with the image around the finder's candidates.
 
-Teach keeps the square of (2 ``RADIUS_PX`` + 1)^2 pixels centred on the object's location (the
-middle of an object of the training scale, 22-30 px). Find samples the search image around a
+Teach keeps the square of (2 ``RADIUS_PX`` + 1)^2 pixels centred on the object's location, large
+enough to hold a whole object of the training scale (22-30 px). Its foreground is the pixels whose
+colour lies farther than ``FOREGROUND_DISTANCE`` from the median colour of the square's border,
+the surface the object lies on (:func:`foreground_masks`). Find samples the search image around a
 candidate on grids of several steps, one per size ratio the object may have between the two
-images (up to ``max_scale`` either way), and correlates each with the taught square at every
-shift of up to ``SHIFT_PX`` grid steps; the answer is the best correlation. The correlation is
-zero-normalised per channel and summed over R, G and B, so it ignores brightness and contrast and
-is 1 for the same pixels. Why: the look-alikes that pass for a taught object are mostly other
-emojis of its kind (another person of the same skin tone) whose feature vectors and colours are
-close; their pixels still differ (docs/vision.md). The object must keep its orientation between
-teach and find: the squares are not turned.
+images (up to ``max_scale`` either way), and correlates each with the taught square over its
+foreground only, at every shift of up to ``SHIFT_PX`` grid steps; the answer is the best
+correlation. The correlation is zero-normalised per channel under the foreground and summed over
+R, G and B, so it ignores brightness and contrast, and whatever surrounds the object, and is 1
+for the same pixels. Why: the look-alikes that pass for a taught object are mostly other emojis
+of its kind (another person of the same skin tone) whose feature vectors and colours are close;
+their pixels often still differ, and often at the object's edge (a frame, a hat), where a square
+that is not masked holds as much of the backdrop as of the object (docs/vision.md). The object
+must keep its orientation between teach and find: the squares are not turned.
 
 Images are (B, 3, H, W) in [0, 1] and points (x, y) in continuous pixels (pixel (col, row) is
 centred on (col + 0.5, row + 0.5)); samples outside an image repeat its border.
@@ -34,9 +38,16 @@ import math
 import torch
 import torch.nn.functional as F
 
-RADIUS_PX = 8
+RADIUS_PX = 14
 SHIFT_PX = 4
 SCALE_STEPS = 9
+BORDER_PX = 2
+# RGB distance in [0, 1] units from the border's median colour: above the backdrops' texture
+# (up to about 0.12 per channel in the training scenes) and the pixel noise.
+FOREGROUND_DISTANCE = 0.25
+# A square with fewer foreground pixels than this is correlated whole: the object does not
+# stand out from its surface, and its pixels still say something.
+MIN_FOREGROUND = 20
 # Below this spread (the root of the summed squared deviations, in units of the [0, 1] pixel
 # range) a square has no pattern to correlate, and its correlation is 0: one 8-bit step on one
 # pixel is 0.004.
@@ -81,12 +92,30 @@ def size_ratios(max_scale: float, steps: int = SCALE_STEPS) -> torch.Tensor:
     return torch.linspace(-math.log(max_scale), math.log(max_scale), steps).exp()
 
 
+def foreground_masks(patches: torch.Tensor, distance: float = FOREGROUND_DISTANCE
+                     ) -> torch.Tensor:
+    """Return (B, S, S) masks of patches (B, 3, S, S): 1 on the object, 0 on its surface.
+
+    The surface's colour is the median of the outer ``BORDER_PX`` pixels of each square; a
+    square with fewer than ``MIN_FOREGROUND`` pixels farther than ``distance`` from it is all
+    foreground.
+    """
+    side = patches.shape[-1]
+    inner = torch.zeros(side, side, dtype=torch.bool, device=patches.device)
+    inner[BORDER_PX:side - BORDER_PX, BORDER_PX:side - BORDER_PX] = True
+    surface = patches.flatten(2)[:, :, ~inner.flatten()].median(2).values  # (B, 3)
+    masks = ((patches - surface[:, :, None, None]).norm(dim=1) > distance).to(patches.dtype)
+    whole = masks.flatten(1).sum(1) < MIN_FOREGROUND
+    return torch.where(whole[:, None, None], torch.ones_like(masks), masks)
+
+
 def patch_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch.Tensor,
                       max_scale: float = 1.0, shift_px: int = SHIFT_PX) -> torch.Tensor:
     """Return (B, K): the best correlation of patches (B, 3, S, S) around points (B, K, 2).
 
-    The best over the size ratios of :func:`size_ratios` and the shifts of up to ``shift_px``
-    grid steps (module docstring); in [-1, 1].
+    Over each patch's foreground (:func:`foreground_masks`), the best over the size ratios of
+    :func:`size_ratios` and the shifts of up to ``shift_px`` grid steps (module docstring);
+    in [-1, 1].
     """
     batch, count = points.shape[:2]
     side = patches.shape[-1]
@@ -94,18 +123,23 @@ def patch_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch
     regions = sampled_squares(images, points.repeat_interleave(len(ratios), 1),
                               (side - 1) // 2 + shift_px, ratios.repeat(count))
     regions = regions.reshape(-1, 3, *regions.shape[-2:])  # (B * K * Z, 3, L, L)
-    template = patches - patches.mean((-2, -1), keepdim=True)
     per_region = len(regions) // batch
-    kernels = template.repeat_interleave(per_region, 0).reshape(-1, 1, side, side)
-    cross = F.conv2d(regions.reshape(1, -1, *regions.shape[-2:]), kernels,
-                     groups=len(kernels)).view(len(regions), 3, -1).sum(1)
-    # Each window's sums of the pixels and of their squares, per channel. A grouped convolution
-    # with a box kernel: avg_pool2d over 17 x 17 windows took six times as long on these CPUs.
+    masks = foreground_masks(patches)[:, None]  # (B, 1, S, S)
+    weight = masks.flatten(1).sum(1)  # (B,)
+    mean = (patches * masks).flatten(2).sum(2) / weight[:, None]
+    template = (patches - mean[:, :, None, None]) * masks
+    # Grouped convolutions, one group per region and channel: the cross terms with the
+    # template, then each window's masked sums of the pixels and of their squares (a
+    # plain avg_pool2d over the windows took six times as long on these CPUs).
+    cross = F.conv2d(regions.reshape(1, -1, *regions.shape[-2:]),
+                     template.repeat_interleave(per_region, 0).reshape(-1, 1, side, side),
+                     groups=3 * len(regions)).view(len(regions), 3, -1).sum(1)
     both = torch.cat([regions, regions * regions], 1)
-    box = both.new_ones(both.shape[1] * len(both), 1, side, side)
-    sums = F.conv2d(both.reshape(1, -1, *both.shape[-2:]), box, groups=len(box)).view(
-        len(regions), 2, 3, -1)
-    spread = (sums[:, 1] - sums[:, 0] * sums[:, 0] / (side * side)).clamp(min=0).sum(1).sqrt()
+    sums = F.conv2d(both.reshape(1, -1, *both.shape[-2:]),
+                    masks.repeat_interleave(6 * per_region, 0), groups=6 * len(regions)
+                    ).view(len(regions), 2, 3, -1)
+    counts = weight.repeat_interleave(per_region)[:, None, None]
+    spread = (sums[:, 1] - sums[:, 0] * sums[:, 0] / counts).clamp(min=0).sum(1).sqrt()
     norm = template.flatten(1).norm(dim=1).repeat_interleave(per_region)[:, None]
     correlation = torch.where((spread > _FLAT) & (norm > _FLAT),
                               cross / (spread * norm).clamp(min=_FLAT * _FLAT),

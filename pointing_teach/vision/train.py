@@ -66,7 +66,7 @@ SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is ca
 # (views.py); placed on training-split pairs (docs/vision.md). The threshold is calibrated for
 # them too.
 SHIPPED_COLOUR_WEIGHT = 0.6
-SHIPPED_PATCH_WEIGHT = 0.5
+SHIPPED_PATCH_WEIGHT = 1.0
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
