@@ -150,8 +150,9 @@ def use_precision(model: nn.Module, precision: str = 'auto') -> str:
     ``precision`` is one of :data:`PRECISIONS`. Only the convolutions run in bfloat16, under
     autocast, and x_f comes back in float32: the softmaxes, the beam FFTs and the cosine
     similarities stay float32. On the held-out test pairs the shipped weights score the same
-    in both (docs/vision.md), and the backbone is about 1.4 times faster where the CPU computes
-    bfloat16 natively (an emulated one is slower, so 'auto' picks float32 there).
+    in both but for one absent scene in 1,000 (docs/vision.md), and the backbone is about 1.4
+    times faster where the CPU computes bfloat16 natively (an emulated one is slower, so 'auto'
+    picks float32 there).
     """
     if precision not in PRECISIONS:
         raise ValueError('precision must be one of %s, not %r'
