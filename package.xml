@@ -26,11 +26,13 @@
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-fonttools</exec_depend>
-  <exec_depend>fonts-noto-color-emoji</exec_depend>
+  <!-- The synthetic scenes draw Noto Color Emoji, which has no rosdep key: fonts-noto
+       recommends fonts-noto-color-emoji; without recommends, install it by hand (README). -->
+  <exec_depend>fonts-noto</exec_depend>
 
   <test_depend>python3-flake8</test_depend>
   <test_depend>python3-flake8-quotes</test_depend>
-  <test_depend>python3-pydocstyle</test_depend>
+  <test_depend>pydocstyle</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
