@@ -14,15 +14,16 @@
 
 """Print the rosdep keys that resolve for ROS 2 Jazzy on Ubuntu noble, from a rosdistro clone.
 
-    python3 test/rosdep/list_keys.py ROSDISTRO_GIT_DIR [REVISION] > test/rosdep/jazzy_noble_keys.txt
+    python3 test/rosdep/list_keys.py ROSDISTRO_GIT_DIR [REV] > test/rosdep/jazzy_noble_keys.txt
 
 ROSDISTRO_GIT_DIR is a clone of ros/rosdistro (bare or not). A key resolves as rosdep 0.27
 resolves it with the default sources (rosdep/sources.list.d/20-default.list and the jazzy entry
 of the rosdistro index):
-- a key of rosdep/base.yaml or rosdep/python.yaml (the first file that defines it wins) whose
-  rule applies to ubuntu noble: an 'ubuntu' (else '*') rule for every version, or its 'noble'
-  (else '*') entry, that is not null ("not available"), under any of ubuntu's installers
-  (apt, pip, gem, npm, source);
+- a key of rosdep/base.yaml or rosdep/python.yaml (the first file that defines it wins;
+  ruby.yaml, the third default rule file, holds only gems) whose rule applies to ubuntu
+  noble: an 'ubuntu' (else '*') rule for every version, or its 'noble' (else '*') entry, that
+  is not null ("not available"), under any of ubuntu's installers (apt, pip, gem, npm,
+  source);
 - a package of a repository with a release entry in jazzy/distribution.yaml (rosdep maps it to
   ros-jazzy-NAME), where jazzy releases for noble.
 """
@@ -97,7 +98,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Print the header and the sorted keys."""
     args = sys.argv[1:] if argv is None else argv
     if len(args) not in (1, 2):
-        sys.stderr.write('usage: list_keys.py ROSDISTRO_GIT_DIR [REVISION]\n')
+        sys.stderr.write('usage: list_keys.py ROSDISTRO_GIT_DIR [REV]\n')
         return 2
     git_dir, revision = args[0], (args[1:] or ['HEAD'])[0]
     commit = git(git_dir, 'rev-parse', revision + '^{commit}').strip()
