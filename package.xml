@@ -36,6 +36,10 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <!-- The training tools (setup.py's train extra) but tensorboard, which has no apt rule:
+       its tests skip without it (README). -->
+  <test_depend>python3-tqdm</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -60,6 +60,9 @@ setup(
     extras_require={
         # A machine without a ROS 2 install gets rclpy and the messages from PyPI wheels.
         'ros': ROS_WHEELS,
+        # The training tools PyTorch users know (pointing_teach/vision/monitor.py); the nodes
+        # do without them.
+        'train': ['tqdm', 'matplotlib', 'tensorboard'],
         'test': ['pytest', 'pytest-timeout', 'hypothesis', 'flake8', 'flake8-quotes',
                  'pydocstyle', 'colcon-common-extensions', 'ros-jazzy-ament-index-python'],
     },

@@ -12,9 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Small PNG figures drawn with OpenCV (no plotting library): curves, sample predictions."""
+"""The sample-prediction figure, drawn on the images' own pixels with OpenCV.
 
-from typing import Dict, List, Sequence, Tuple
+It needs no plotting library, so ``evaluate`` runs without the ``train`` extra; the training
+curves are drawn with matplotlib (:mod:`.monitor`).
+"""
+
+from typing import Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -25,58 +29,12 @@ from pointing_teach.vision.data import collate
 from pointing_teach.vision.scenes import ScenePair
 from pointing_teach.vision.views import FinderRule, teach_then_find
 
-WHITE = (255, 255, 255)
-COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14)]
-
-
-def panel(values: Dict[str, Sequence[float]], steps: Sequence[float], title: str,
-          size: Tuple[int, int] = (420, 260), log: bool = False) -> np.ndarray:
-    """Return a (H, W, 3) RGB line plot of named series over ``steps``."""
-    w, h = size
-    image = np.full((h, w, 3), 255, np.uint8)
-    left, right, top, bottom = 48, 10, 24, 24
-    series = {k: np.log10(np.maximum(v, 1e-8)) if log else np.asarray(v, float)
-              for k, v in values.items() if len(v)}
-    if not series:
-        return image
-    low = min(float(v.min()) for v in series.values())
-    high = max(float(v.max()) for v in series.values())
-    high = high if high > low else low + 1
-    x = np.asarray(steps, float)
-    span = max(float(x.max() - x.min()), 1.0)
-    cv2.rectangle(image, (left, top), (w - right, h - bottom), (0, 0, 0), 1)
-    for index, (name, v) in enumerate(series.items()):
-        px = left + (x - x.min()) / span * (w - left - right)
-        py = h - bottom - (v - low) / (high - low) * (h - top - bottom)
-        points = np.stack([px, py], 1).astype(np.int32)
-        cv2.polylines(image, [points], False, COLOURS[index % len(COLOURS)], 1, cv2.LINE_AA)
-        cv2.putText(image, name, (left + 6, top + 14 + 14 * index), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.4, COLOURS[index % len(COLOURS)], 1, cv2.LINE_AA)
-    fmt = (lambda t: '1e%.1f' % t) if log else (lambda t: '%.3g' % t)
-    text = cv2.FONT_HERSHEY_SIMPLEX
-    cv2.putText(image, title, (left, 16), text, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(image, fmt(high), (2, top + 8), text, 0.32, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(image, fmt(low), (2, h - bottom), text, 0.32, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(image, 'step %d' % x.max(), (w - right - 70, h - 8), text, 0.35, (0, 0, 0), 1,
-                cv2.LINE_AA)
-    return image
-
 
 def write_png(path: str, image_rgb: np.ndarray) -> None:
     """Write an RGB image as a compressed PNG."""
     if not cv2.imwrite(path, cv2.cvtColor(image_rgb, cv2.COLOR_RGB2BGR),
                        [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError('could not write %s' % path)
-
-
-def plot_curves(history: List[Dict[str, float]], path: str) -> None:
-    """Write the loss (log scale) and running accuracies (%) of a training history to ``path``."""
-    steps = [r['step'] for r in history]
-    accuracies = {k: [r[k] for r in history] for k in ('teach_acc', 'find_acc', 'presence_acc')
-                  if history and k in history[0]}
-    image = np.concatenate([panel({'loss': [r['loss'] for r in history]}, steps, 'loss', log=True),
-                            panel(accuracies, steps, 'running accuracy (%)')], axis=1)
-    write_png(path, image)
 
 
 def heat(values: np.ndarray, shape: Tuple[int, int]) -> np.ndarray:

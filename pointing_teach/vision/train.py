@@ -51,10 +51,12 @@ import torch.nn.functional as F
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.data import (Batch, collate, font_generator, is_present,
                                         VALIDATION_SEED)
-from pointing_teach.vision.figures import plot_curves
+from pointing_teach.vision.figures import sample_figure
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
+from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Progress,
+                                           TensorBoardLog, TRAIN_TOOLS)
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
 from pointing_teach.vision.weights_io import save_weights, SHIPPED
@@ -67,6 +69,7 @@ SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is ca
 # them too.
 SHIPPED_COLOUR_WEIGHT = 0.6
 SHIPPED_PATCH_WEIGHT = 1.0
+SAMPLE_PAIRS = 4  # pairs in each TensorBoard image of sample predictions
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -94,7 +97,8 @@ class TrainConfig:
     saliency_power: float = 4.0
     seed: int = 1
     checkpoint_every: int = 250
-    log_every: int = 50
+    log_every: int = 50  # steps per history record, TensorBoard scalar and line on a pipe
+    sample_every: int = 400  # steps per TensorBoard image of sample predictions
     threads: int = 2
     # Curriculum: (before step, exemplar distractors (min, max)) phases, then the scene's own
     # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps,
@@ -143,6 +147,21 @@ def phase_generators(generator: SceneGenerator,
     ends = [end for end, _ in config.curriculum] + [config.steps + 1]
     return [(end, SceneGenerator(generator.objects, generator.hands, scene, config.recolouring))
             for end, scene in zip(ends, scenes)]
+
+
+def phase_boundaries(config: TrainConfig, scene: SceneConfig) -> List[Tuple[int, str]]:
+    """Return [(step, name)] of the phases that start after step 0: curriculum, finder phase."""
+    def distractors(low_high: Tuple[int, int]) -> str:
+        low, high = low_high
+        count = str(low) if low == high else '%d-%d' % (low, high)
+        return 'exemplars: %s distractor%s' % (count, '' if high == 1 else 's')
+    ranges = [distractors for _, distractors in config.curriculum] + [scene.distractors]
+    starts = [0] + [end for end, _ in config.curriculum]
+    boundaries = [(start, distractors(low_high)) for start, low_high in zip(starts, ranges)
+                  if 0 < start < config.steps]
+    if config.finder_steps:
+        boundaries.append((config.main_steps, 'finder phase'))
+    return sorted(boundaries)
 
 
 def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
@@ -340,35 +359,6 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
     return out
 
 
-class Progress:
-    """A one-line progress bar (loss, running accuracies, ETA); plain lines when not a TTY."""
-
-    def __init__(self, total: int, stream: Optional[TextIO], every: int) -> None:
-        """Report to ``stream`` (None = silent) every ``every`` steps when it is not a TTY."""
-        self.total, self.stream, self.every = total, stream, every
-        self.tty = bool(stream is not None and stream.isatty())
-        self.start = time.monotonic()
-        self.first_step: Optional[int] = None
-
-    def update(self, step: int, values: Dict[str, float]) -> None:
-        """Show the state after ``step`` (0-based)."""
-        if self.stream is None:
-            return
-        if self.first_step is None:
-            self.first_step = step
-        done = step + 1 - self.first_step
-        rate = done / max(time.monotonic() - self.start, 1e-9)
-        eta = (self.total - step - 1) / max(rate, 1e-9)
-        text = 'step %d/%d %s %.2f it/s ETA %d:%02d' % (
-            step + 1, self.total, ' '.join('%s %.4g' % kv for kv in values.items()), rate,
-            eta // 60, eta % 60)
-        if self.tty:
-            self.stream.write('\r' + text + ' ' * 4)
-        elif (step + 1) % self.every == 0 or step + 1 == self.total:
-            self.stream.write(text + '\n')
-        self.stream.flush()
-
-
 def window_means(window: List[Dict[str, float]]) -> Dict[str, float]:
     """Average a list of per-step records key by key."""
     return {k: float(np.mean([r[k] for r in window if k in r])) for k in window[-1]}
@@ -379,7 +369,9 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
           stream: Optional[TextIO] = None) -> Dict[str, object]:
     """Train a model from scratch (or resume it); return {'model', 'history', 'wall_s'}.
 
-    With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt``.
+    With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt`` and TensorBoard event files
+    (the history's scalars, sample predictions every ``sample_every`` steps) into ``out_dir``;
+    they need the ``train`` extra. ``stream`` gets the progress (:class:`.monitor.Progress`).
     """
     torch.set_num_threads(train_config.threads)
     # Peaked softmaxes send denormal floats through the backward pass; on these CPUs they
@@ -398,35 +390,49 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
         model.load_state_dict(state['model'])
         optimizer.load_state_dict(state['optimizer'])
         start, history, wall = state['step'], state['history'], state['wall_s']
-    progress = Progress(train_config.steps, stream, train_config.log_every)
     phases = phase_generators(generator, train_config)
+    # The same few pairs (the validation seed's) in every image: the board shows the model
+    # change, not the data.
+    samples = [generator.pair(VALIDATION_SEED, i) for i in range(SAMPLE_PAIRS)]
     window: List[Dict[str, float]] = []
     began = time.monotonic() - wall
+    progress = Progress(train_config.steps, stream, train_config.log_every, start)
+    board = TensorBoardLog(out_dir, start) if out_dir else None
     model.train()
-    for step in range(start, train_config.steps):
-        for group in optimizer.param_groups:
-            group['lr'] = learning_rate(train_config, step)
-        batch = step_batch(phases, train_config, step)
-        out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0],
-                          finder_phase=step >= train_config.main_steps)
-        optimizer.zero_grad(set_to_none=True)
-        out['loss'].backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
-        optimizer.step()
-        window.append(step_record(out, batch))
-        window = window[-train_config.log_every:]
-        progress.update(step, window_means(window))
-        if (step + 1) % train_config.log_every == 0 or step + 1 == train_config.steps:
-            history.append(dict(window_means(window), step=step + 1,
-                                lr=learning_rate(train_config, step),
-                                wall_s=time.monotonic() - began))
-        if checkpoint and ((step + 1) % train_config.checkpoint_every == 0
-                           or step + 1 == train_config.steps):
-            torch.save({'model_config': model_config.to_dict(), 'model': model.state_dict(),
-                        'optimizer': optimizer.state_dict(), 'step': step + 1,
-                        'history': history, 'wall_s': time.monotonic() - began}, checkpoint)
-    if stream is not None and progress.tty:
-        stream.write('\n')
+    try:
+        for step in range(start, train_config.steps):
+            for group in optimizer.param_groups:
+                group['lr'] = learning_rate(train_config, step)
+            batch = step_batch(phases, train_config, step)
+            out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0],
+                              finder_phase=step >= train_config.main_steps)
+            optimizer.zero_grad(set_to_none=True)
+            out['loss'].backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
+            optimizer.step()
+            window.append(step_record(out, batch))
+            window = window[-train_config.log_every:]
+            progress.update(step, window_means(window))
+            last = step + 1 == train_config.steps
+            if (step + 1) % train_config.log_every == 0 or last:
+                history.append(dict(window_means(window), step=step + 1,
+                                    lr=learning_rate(train_config, step),
+                                    wall_s=time.monotonic() - began))
+                if board is not None:
+                    board.record(history[-1])
+            if board is not None and model_config.head == 'pointing' and (
+                    (step + 1) % train_config.sample_every == 0 or last):
+                model.eval()
+                board.image('samples', sample_figure(model, samples), step + 1)
+                model.train()
+            if checkpoint and ((step + 1) % train_config.checkpoint_every == 0 or last):
+                torch.save({'model_config': model_config.to_dict(), 'model': model.state_dict(),
+                            'optimizer': optimizer.state_dict(), 'step': step + 1,
+                            'history': history, 'wall_s': time.monotonic() - began}, checkpoint)
+    finally:
+        progress.close()
+        if board is not None:
+            board.close()
     model.eval()
     return {'model': model, 'history': history, 'wall_s': time.monotonic() - began}
 
@@ -532,12 +538,20 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
         save_weights(path, model, scene, threshold, metrics, views, rule)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
-    plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
+    plot_curves(result['history'], os.path.join(out_dir, 'curves.png'),
+                phase_boundaries(train_config, scene))
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Run ``train``; errors are one line on stderr and exit status 1."""
     args = parse_args(argv)
+    missing = missing_train_tools()
+    if missing:
+        sys.stderr.write('train: error: the training tools are not installed (%s): run %s in '
+                         'the checkout, or pip install %s\n'
+                         % (', '.join(missing), "pip install -e '.[train]'",
+                            ' '.join(TRAIN_TOOLS)))
+        return 1
     if min(args.steps, args.batch_size, args.threads) < 1 or args.width <= 0 or args.lr <= 0:
         sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
                          'must be positive\n')
