@@ -33,7 +33,7 @@ from pointing_teach.vision.monitor import plot_curves, Progress
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.train import phase_boundaries, train, TrainConfig
 
-VALUES = {'loss': 0.5, 'teach_acc': 75.0}
+VALUES = {'loss': 0.5, 'direction': 2.25, 'teach_acc': 75.0}
 
 
 def _report(stream, steps: int = 30, every: int = 10) -> None:
@@ -66,7 +66,7 @@ def test_progress_on_a_terminal_is_a_tqdm_bar() -> None:
     os.close(master)
     screen = b''.join(received).decode()
     assert '\r' in screen and '30/30' in screen and 'step/s' in screen, screen
-    assert 'loss 0.5 teach_acc 75' in screen
+    assert 'loss 0.5 teach 75.0%' in screen
     assert 'step 10/30' not in screen  # no plain lines
 
 
@@ -77,7 +77,8 @@ def test_progress_on_a_pipe_is_a_line_every_n_steps() -> None:
         lines = stream.read().splitlines()
     assert [line.split(' loss')[0] for line in lines] == ['step 10/30', 'step 20/30',
                                                           'step 30/30']
-    assert all('loss 0.5 teach_acc 75 ' in line and ' it/s ETA ' in line for line in lines)
+    assert all('loss 0.5 direction 2.25 teach_acc 75 ' in line and ' it/s ETA ' in line
+               for line in lines)
 
 
 def test_phase_boundaries_name_the_curriculum_and_the_finder_phase() -> None:

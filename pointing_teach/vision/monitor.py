@@ -49,16 +49,11 @@ def missing_train_tools() -> List[str]:
     return missing
 
 
-def progress_text(values: Dict[str, float]) -> str:
-    """Return the running values of a step as 'loss 0.1234 teach_acc 56.2 ...'."""
-    return ' '.join('%s %.4g' % item for item in values.items())
-
-
 class Progress:
     """A tqdm bar when ``stream`` is a terminal; otherwise a plain line every ``every`` steps.
 
-    The bar shows the steps, the rate, the ETA and the running values; the lines show the
-    same, for logs that a bar's carriage returns would garble.
+    The bar shows the steps, the rate, the ETA, the running loss and accuracies; the lines
+    show those and the loss terms, for logs that a bar's carriage returns would garble.
     """
 
     def __init__(self, total: int, stream: Optional[TextIO], every: int,
@@ -75,14 +70,19 @@ class Progress:
     def update(self, step: int, values: Dict[str, float]) -> None:
         """Show the state after ``step`` (0-based)."""
         if self.bar is not None:
-            self.bar.set_postfix_str(progress_text(values), refresh=False)
+            # The loss and the accuracies only: the loss terms would squeeze out the bar.
+            accuracies = ['%s %.1f%%' % (label, values[key])
+                          for key, (_, label) in ACCURACIES.items() if key in values]
+            self.bar.set_postfix_str(' '.join(['loss %.4g' % values['loss']] + accuracies),
+                                     refresh=False)
             self.bar.update(1)
         elif self.stream is not None and ((step + 1) % self.every == 0
                                           or step + 1 == self.total):
             rate = (step + 1 - self.initial) / max(time.monotonic() - self.start, 1e-9)
             eta = (self.total - step - 1) / max(rate, 1e-9)
             self.stream.write('step %d/%d %s %.2f it/s ETA %d:%02d\n' % (
-                step + 1, self.total, progress_text(values), rate, eta // 60, eta % 60))
+                step + 1, self.total, ' '.join('%s %.4g' % item for item in values.items()), rate,
+                eta // 60, eta % 60))
             self.stream.flush()
 
     def close(self) -> None:
