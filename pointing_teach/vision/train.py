@@ -30,8 +30,10 @@ saliency-weighted direction loss teaches the hand maps; distractors follow. The 
 nodes match with, and ``finder_negative_weight * batch_negative_loss``, the same for each
 exemplar against the batch's other search scenes, where its object is absent.
 Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
-the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
-``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
+TensorBoard event files in ``--out`` follow the run live, and a tqdm bar (plain lines on a pipe)
+shows its progress (:mod:`.monitor`, the ``train`` extra). The end writes ``weights.pt``,
+``metrics.json`` and ``curves.png`` into ``--out``, and with ``--ship`` the package's shipped
+weights. ``--baselines`` trains the paper's baselines instead.
 """
 
 import argparse
