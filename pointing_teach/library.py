@@ -21,7 +21,12 @@ either the old record with its old PNG or the new record with its new PNG, never
 unpickled. Files whose names start with a dot (temporary files) are never read as records.
 Automatic ids are claimed with an exclusive link, so concurrent writers never share one; two
 writers saving the same explicit id at the same instant are not supported (one node, the
-localizer, writes the library).
+localizer, writes the library). Files are created 0644 and the directory 0755 (less where the
+umask says so), so a finder running as another user can read them.
+
+Reading: an :class:`ObjectLibrary` keeps an index of the records it has parsed, keyed by each
+file's size, modification time and inode, so listing and "most recent" re-read only the files
+that changed since (a directory scan, not a parse of every record), whichever process wrote them.
 
 Units: the pixel location is in pixels of the exemplar image; times are ISO 8601 UTC.
 """
@@ -35,7 +40,8 @@ import os
 import pathlib
 import re
 import tempfile
-from typing import List, Optional, Tuple
+import threading
+from typing import Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -46,7 +52,10 @@ AUTO_PREFIX = 'object-'
 MAX_ID_LENGTH = 128
 
 _ID_PATTERN = re.compile(r'[A-Za-z0-9_-][A-Za-z0-9._-]*')
-_AUTO_PATTERN = re.compile(re.escape(AUTO_PREFIX) + r'([0-9]+)')
+# Only the counter's own spelling counts: an explicit 'object-0007' is a label, not number 7.
+_AUTO_PATTERN = re.compile(re.escape(AUTO_PREFIX) + r'([1-9][0-9]*)')
+FILE_MODE = 0o644
+DIRECTORY_MODE = 0o755
 _SHA256_PATTERN = re.compile(r'[0-9a-f]{64}')
 
 
@@ -68,6 +77,10 @@ class CorruptObject(LibraryError):
 
 class WeightsMismatch(LibraryError):
     """A record's feature vector was made by other network weights than the loaded ones."""
+
+
+class ObjectExists(LibraryError):
+    """A rename would replace another record."""
 
 
 def ros_home() -> pathlib.Path:
@@ -100,12 +113,14 @@ def atomic_write_bytes(path: os.PathLike, data: bytes, exclusive: bool = False) 
     The bytes go to a hidden temporary file in the same directory, are fsync'ed, and the file is
     renamed over ``path`` (``os.replace``); the directory is fsync'ed so the rename survives a
     power cut. With ``exclusive`` the file is linked into place instead and FileExistsError is
-    raised when ``path`` exists already, so two writers can never claim the same name.
+    raised when ``path`` exists already, so two writers can never claim the same name. The file
+    gets ``FILE_MODE`` less the umask (mkstemp alone makes it 0600).
     """
     path = pathlib.Path(path)
     descriptor, temporary = tempfile.mkstemp(prefix='.' + path.name + '.', suffix='.tmp',
                                              dir=path.parent)
     try:
+        os.fchmod(descriptor, FILE_MODE & ~_UMASK)
         with os.fdopen(descriptor, 'wb') as stream:
             stream.write(data)
             stream.flush()
@@ -123,6 +138,16 @@ def atomic_write_bytes(path: os.PathLike, data: bytes, exclusive: bool = False) 
         os.fsync(directory)
     finally:
         os.close(directory)
+
+
+def _read_umask() -> int:
+    # Reading the umask means setting it, which races with other threads: done once, at import.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
 
 
 def weights_fingerprint(data: bytes) -> str:
@@ -160,7 +185,10 @@ class TaughtObject:
 
 @dataclasses.dataclass(frozen=True)
 class ObjectSummary:
-    """A record's metadata as listed, without decoding its feature or exemplar."""
+    """A record's metadata as listed, without decoding its feature or exemplar.
+
+    ``exemplar`` is the exemplar PNG's file name in the library directory.
+    """
 
     id: str
     label: str
@@ -168,6 +196,8 @@ class ObjectSummary:
     pixel: Tuple[float, float]
     taught_at: str
     feature_dim: int
+    exemplar: str
+    confidence: Optional[float]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,6 +211,16 @@ class Listing:
     problems: List[Tuple[str, str]]
 
 
+@dataclasses.dataclass(frozen=True)
+class _Entry:
+    """What the index knows of one record file, valid while the file's signature holds."""
+
+    signature: Tuple[int, int, int]  # size, mtime_ns, inode: every atomic write changes them
+    summary: Optional[ObjectSummary]
+    problem: Optional[str]
+    written_at: str  # taught_at; for an unreadable record, when the file was written
+
+
 class ObjectLibrary:
     """A directory of taught objects; safe against crashes mid-write and against bad ids."""
 
@@ -190,7 +230,9 @@ class ObjectLibrary:
         The default is :func:`default_library_dir`.
         """
         self.directory = pathlib.Path(directory) if directory else default_library_dir()
-        self.directory.mkdir(parents=True, exist_ok=True)
+        self.directory.mkdir(mode=DIRECTORY_MODE, parents=True, exist_ok=True)
+        self._index: Dict[str, _Entry] = {}
+        self._index_lock = threading.Lock()
 
     def _json_path(self, object_id: str) -> pathlib.Path:
         return self.directory / (validate_id(object_id) + '.json')
@@ -198,7 +240,8 @@ class ObjectLibrary:
     def next_auto_id(self) -> str:
         """Return ``object-N`` with N one above the highest N in use (1 for an empty library).
 
-        Unreadable ``object-N.json`` files count as used, so they are never overwritten.
+        Unreadable ``object-N.json`` files count as used, so they are never overwritten; ids
+        that only look alike (``object-007``) are labels and do not move the counter.
         """
         used = [int(match.group(1)) for match in
                 (_AUTO_PATTERN.fullmatch(path.stem) for path in self.directory.glob('*.json'))
@@ -229,35 +272,40 @@ class ObjectLibrary:
         ok, png = cv2.imencode('.png', _swap_rgb_bgr(image))
         if not ok:
             raise ValueError('the exemplar could not be encoded as PNG')
-        png = png.tobytes()
         auto = not object_id
         object_id = self.next_auto_id() if auto else validate_id(object_id)
         vector = vector.astype('<f4')
-        taught_at = _utc_now()
+        record = {
+            'format': FORMAT, 'version': VERSION, 'id': object_id,
+            'label': label or object_id, 'taught_at': _utc_now(),
+            'weights_sha256': weights_sha256, 'pixel': [float(pixel[0]), float(pixel[1])],
+            'confidence': None if confidence is None else float(confidence),
+            'feature_dim': int(vector.size), 'feature_dtype': '<f4',
+            'feature': base64.b64encode(vector.tobytes()).decode('ascii'),
+        }
         while True:
-            png_name = '%s.%s.png' % (object_id, hashlib.sha256(png).hexdigest()[:12])
-            record = {
-                'format': FORMAT, 'version': VERSION, 'id': object_id,
-                'label': label or object_id, 'taught_at': taught_at,
-                'weights_sha256': weights_sha256, 'pixel': [float(pixel[0]), float(pixel[1])],
-                'confidence': None if confidence is None else float(confidence),
-                'feature_dim': int(vector.size), 'feature_dtype': '<f4',
-                'feature': base64.b64encode(vector.tobytes()).decode('ascii'),
-                'exemplar': png_name,
-            }
-            data = (json.dumps(record, indent=1) + '\n').encode('utf-8')
-            # The PNG first: the JSON that names it is the commit point.
-            atomic_write_bytes(self.directory / png_name, png)
             try:
-                atomic_write_bytes(self._json_path(object_id), data, exclusive=auto)
+                self._write(record, png.tobytes(), exclusive=auto)
                 break
             except FileExistsError:
                 # Another writer took this automatic id between our scan and our link.
-                object_id = self.next_auto_id()
-        self._remove_stale_exemplars(object_id, keep=png_name)
-        return TaughtObject(object_id, record['label'], vector.astype(np.float32), weights_sha256,
-                            image.copy(), (record['pixel'][0], record['pixel'][1]), taught_at,
-                            record['confidence'])
+                record.update(id=self.next_auto_id(), label=label or '')
+                record['label'] = record['label'] or record['id']
+        return TaughtObject(record['id'], record['label'], vector.astype(np.float32),
+                            weights_sha256, image.copy(), (record['pixel'][0], record['pixel'][1]),
+                            record['taught_at'], record['confidence'])
+
+    def _write(self, record: dict, png: bytes, exclusive: bool) -> None:
+        """Write the exemplar, then the JSON that names it (the commit point), then tidy up.
+
+        With ``exclusive`` FileExistsError is raised when a record of that id exists.
+        """
+        object_id = record['id']
+        record['exemplar'] = '%s.%s.png' % (object_id, hashlib.sha256(png).hexdigest()[:12])
+        atomic_write_bytes(self.directory / record['exemplar'], png)
+        data = (json.dumps(record, indent=1) + '\n').encode('utf-8')
+        atomic_write_bytes(self._json_path(object_id), data, exclusive=exclusive)
+        self._remove_stale_exemplars(object_id, keep=record['exemplar'])
 
     def _remove_stale_exemplars(self, object_id: str, keep: Optional[str]) -> None:
         pattern = re.compile(re.escape(object_id) + r'\.[0-9a-f]{12}\.png')
@@ -278,21 +326,47 @@ class ObjectLibrary:
                                 'object again' % (path.name, problem))
         return record
 
+    def _entry(self, path: pathlib.Path, stat: os.stat_result) -> _Entry:
+        signature = (stat.st_size, stat.st_mtime_ns, stat.st_ino)
+        try:
+            record = self._read_record(path)
+        except CorruptObject as error:
+            written = datetime.datetime.fromtimestamp(stat.st_mtime_ns / 1e9,
+                                                      datetime.timezone.utc)
+            return _Entry(signature, None, str(error), written.isoformat(timespec='microseconds'))
+        summary = ObjectSummary(record['id'], record['label'], record['weights_sha256'],
+                                tuple(record['pixel']), record['taught_at'],
+                                record['feature_dim'], record['exemplar'],
+                                record.get('confidence'))
+        return _Entry(signature, summary, None, record['taught_at'])
+
+    def _scan(self) -> Dict[str, _Entry]:
+        """Return the index by file name, re-reading only the records changed since last time."""
+        with self._index_lock:
+            index = {}
+            with os.scandir(self.directory) as entries:
+                for entry in entries:
+                    if entry.name.startswith('.') or not entry.name.endswith('.json'):
+                        continue
+                    try:
+                        stat = entry.stat()
+                    except FileNotFoundError:  # removed since the scan listed it
+                        continue
+                    known = self._index.get(entry.name)
+                    if known is None or known.signature != (stat.st_size, stat.st_mtime_ns,
+                                                            stat.st_ino):
+                        known = self._entry(pathlib.Path(entry.path), stat)
+                    index[entry.name] = known
+            self._index = index
+            return dict(index)
+
     def listing(self) -> Listing:
         """List every record, oldest first; unreadable ones go to ``problems``, not silence."""
-        objects, problems = [], []
-        for path in sorted(self.directory.glob('*.json')):
-            if path.name.startswith('.'):
-                continue
-            try:
-                record = self._read_record(path)
-            except CorruptObject as error:
-                problems.append((path.name, str(error)))
-                continue
-            objects.append(ObjectSummary(record['id'], record['label'], record['weights_sha256'],
-                                         tuple(record['pixel']), record['taught_at'],
-                                         record['feature_dim']))
-        objects.sort(key=lambda summary: summary.taught_at)
+        index = self._scan()
+        objects = sorted((entry.summary for entry in index.values() if entry.summary),
+                         key=lambda summary: summary.taught_at)
+        problems = sorted((name, entry.problem) for name, entry in index.items()
+                          if entry.problem)
         return Listing(objects, problems)
 
     def ids(self) -> List[str]:
@@ -300,16 +374,24 @@ class ObjectLibrary:
         return [summary.id for summary in self.listing().objects]
 
     def most_recent_id(self) -> Optional[str]:
-        """Return the id of the most recently taught readable record; None when there is none."""
-        objects = self.listing().objects
-        return objects[-1].id if objects else None
+        """Return the id of the most recently taught record, readable or not; None when none.
 
-    def load(self, object_id: str, expected_weights_sha256: Optional[str] = None) -> TaughtObject:
+        An unreadable record counts by when its file was written, so a broken newest record is
+        reported, never skipped in favour of an older object.
+        """
+        index = self._scan()
+        if not index:
+            return None
+        return pathlib.Path(max(index, key=lambda name: index[name].written_at)).stem
+
+    def load(self, object_id: str, expected_weights_sha256: Optional[str] = None,
+             feature_dim: Optional[int] = None) -> TaughtObject:
         """Load a record.
 
         Raises ValueError for a bad id, ObjectNotFound when there is no such record, CorruptObject
         when it cannot be read, and WeightsMismatch when ``expected_weights_sha256`` is given and
-        differs from the fingerprint stored with the vector.
+        differs from the fingerprint stored with the vector, or ``feature_dim`` is given and
+        differs from the vector's length (the loaded model could not compare it).
         """
         path = self._json_path(object_id)
         if not path.exists():
@@ -323,6 +405,11 @@ class ObjectLibrary:
                 '%s...: its feature vector means nothing to this model; teach %r again'
                 % (object_id, record['weights_sha256'][:12], expected_weights_sha256[:12],
                    object_id))
+        if feature_dim is not None and record['feature_dim'] != feature_dim:
+            raise WeightsMismatch(
+                'object %r holds a feature of %d values, but the loaded model compares %d: it '
+                'was not taught by this model (or its file was edited); teach %r again'
+                % (object_id, record['feature_dim'], feature_dim, object_id))
         exemplar = cv2.imread(str(self.directory / record['exemplar']), cv2.IMREAD_UNCHANGED)
         if exemplar is None:
             raise CorruptObject('the exemplar image %s of object %r is missing or unreadable: '
@@ -331,25 +418,67 @@ class ObjectLibrary:
         feature = np.frombuffer(base64.b64decode(record['feature']), dtype='<f4')
         return TaughtObject(record['id'], record['label'], feature.astype(np.float32),
                             record['weights_sha256'], exemplar, tuple(record['pixel']),
-                            record['taught_at'], record['confidence'])
+                            record['taught_at'], record.get('confidence'))
 
-    def load_most_recent(self, expected_weights_sha256: Optional[str] = None) -> TaughtObject:
+    def load_most_recent(self, expected_weights_sha256: Optional[str] = None,
+                         feature_dim: Optional[int] = None) -> TaughtObject:
         """Load the most recently taught object; ObjectNotFound when the library is empty.
 
-        A most recent record made by other weights raises WeightsMismatch rather than falling back
-        to an older object, which would silently find the wrong thing.
+        A most recent record that cannot be read or was made by other weights raises
+        CorruptObject or WeightsMismatch, naming it, rather than falling back to an older
+        object, which would silently find the wrong thing.
         """
         object_id = self.most_recent_id()
         if object_id is None:
             raise ObjectNotFound('no object has been taught yet (library %s is empty): point at '
                                  'an object and call teach_object first' % self.directory)
-        return self.load(object_id, expected_weights_sha256)
+        try:
+            return self.load(object_id, expected_weights_sha256, feature_dim)
+        except (CorruptObject, WeightsMismatch) as error:
+            others = [known for known in self.ids() if known != object_id]
+            raise type(error)(
+                'the most recently taught object %r cannot be used, and an older one is not '
+                'taken in its place: %s; or name one of %s to find' % (
+                    object_id, error, ', '.join(others) or 'no other readable objects')
+            ) from None
+
+    def rename(self, object_id: str, new_id: str) -> None:
+        """Give a record a new id (and its label, where the label was the id).
+
+        Raises ValueError for a bad id, ObjectNotFound, CorruptObject, and ObjectExists when
+        ``new_id`` is taken. The new record is committed before the old one goes, so a crash in
+        between leaves both, never neither.
+        """
+        validate_id(new_id)
+        path = self._json_path(object_id)
+        if not path.exists():
+            raise ObjectNotFound('no taught object %r in %s (known: %s)'
+                                 % (object_id, self.directory, ', '.join(self.ids()) or 'none'))
+        if new_id == object_id:
+            return
+        record = self._read_record(path)
+        try:
+            png = (self.directory / record['exemplar']).read_bytes()
+        except OSError as error:
+            raise CorruptObject('the exemplar image %s of object %r cannot be read (%s): teach '
+                                'the object again' % (record['exemplar'], object_id,
+                                                      error)) from None
+        if record['label'] == object_id:
+            record['label'] = new_id
+        record['id'] = new_id
+        try:
+            self._write(record, png, exclusive=True)
+        except FileExistsError:
+            raise ObjectExists('cannot rename %r to %r: an object %r exists already; forget or '
+                               'rename it first' % (object_id, new_id, new_id)) from None
+        self.remove(object_id)
 
     def remove(self, object_id: str) -> None:
         """Delete a record and its exemplar; ObjectNotFound when there is none."""
         path = self._json_path(object_id)
         if not path.exists():
-            raise ObjectNotFound('no taught object %r in %s' % (object_id, self.directory))
+            raise ObjectNotFound('no taught object %r in %s (known: %s)'
+                                 % (object_id, self.directory, ', '.join(self.ids()) or 'none'))
         path.unlink()
         self._remove_stale_exemplars(object_id, keep=None)
 
@@ -380,9 +509,15 @@ def _record_problem(record: object, stem: str) -> Optional[str]:
         raw = base64.b64decode(str(record.get('feature')), validate=True)
     except ValueError:
         return 'feature is not valid base64'
+    if record.get('feature_dtype') != '<f4':
+        return "feature_dtype is %r, expected '<f4' (little-endian float32)" % (
+            record.get('feature_dtype'),)
     dim = record.get('feature_dim')
-    if record.get('feature_dtype') != '<f4' or not isinstance(dim, int) or len(raw) != 4 * dim:
+    if not isinstance(dim, int) or isinstance(dim, bool) or dim < 1 or len(raw) != 4 * dim:
         return 'feature holds %d bytes, expected feature_dim %r float32 values' % (len(raw), dim)
-    if dim == 0 or not np.all(np.isfinite(np.frombuffer(raw, dtype='<f4'))):
-        return 'feature is empty or not finite'
+    if not np.all(np.isfinite(np.frombuffer(raw, dtype='<f4'))):
+        return 'feature holds values that are not finite (NaN or infinity)'
+    confidence = record.get('confidence')
+    if confidence is not None and not isinstance(confidence, (int, float)):
+        return 'confidence must be a number or null'
     return None

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from pointing_teach import library
-from pointing_teach.library import (CorruptObject, ObjectLibrary, ObjectNotFound,
+from pointing_teach.library import (CorruptObject, ObjectExists, ObjectLibrary, ObjectNotFound,
                                     WeightsMismatch)
 
 WEIGHTS_A = library.weights_fingerprint(b'weights A')
@@ -160,7 +160,6 @@ def test_corrupt_file_does_not_hide_the_others(tmp_path):
         lib.load('b')
     with pytest.raises(CorruptObject, match='feature holds'):
         lib.load('c')
-    assert lib.most_recent_id() == 'a'
     assert np.array_equal(lib.load('a').feature, feature(1))
 
 
@@ -254,3 +253,111 @@ def test_default_directory_is_under_ros_home(monkeypatch, tmp_path):
     monkeypatch.setenv('HOME', str(tmp_path / 'home'))
     assert library.default_library_dir() == tmp_path / 'home' / '.ros' / 'pointing_teach' / \
         'objects'
+
+
+def edit_record(path: pathlib.Path, **changes) -> None:
+    record = json.loads(path.read_text())
+    record.update(changes)
+    path.write_text(json.dumps(record))
+
+
+def test_a_corrupt_newest_record_is_named_not_skipped(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    save(lib, 1, 'alpha')
+    save(lib, 2, 'beta')
+    (tmp_path / 'beta.json').write_text('{"format": "pointing_teach/object", "versi')
+    assert lib.most_recent_id() == 'beta'
+    with pytest.raises(CorruptObject, match="most recently taught object 'beta'.*beta.json "
+                                            'cannot be read.*alpha'):
+        lib.load_most_recent(WEIGHTS_A)
+
+
+def test_a_newest_record_of_other_weights_is_named_not_skipped(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    save(lib, 1, 'alpha')
+    save(lib, 2, 'beta', weights=WEIGHTS_B)
+    with pytest.raises(WeightsMismatch, match="'beta'.*teach 'beta' again.*alpha"):
+        lib.load_most_recent(WEIGHTS_A)
+
+
+def test_a_feature_of_another_length_is_refused_by_name(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    lib.save(np.ones(10, np.float32), WEIGHTS_A, exemplar(1), (1, 2), object_id='short')
+    with pytest.raises(WeightsMismatch, match="'short' holds a feature of 10 values, but the "
+                                              'loaded model compares 64'):
+        lib.load('short', WEIGHTS_A, feature_dim=64)
+    with pytest.raises(WeightsMismatch, match="'short'"):
+        lib.load_most_recent(WEIGHTS_A, feature_dim=64)
+    assert lib.load('short', WEIGHTS_A, feature_dim=10).feature.shape == (10,)
+
+
+@pytest.mark.parametrize('changes, problem', [
+    ({'feature_dtype': '<f8'}, "feature_dtype is '<f8'"),
+    ({'feature': 'AADAfw=='}, 'not finite'),  # one float32 NaN
+    ({'feature_dim': True}, 'expected feature_dim True'),
+    ({'confidence': 'high'}, 'confidence must be a number'),
+])
+def test_record_fields_are_checked_by_name(tmp_path, changes, problem):
+    lib = ObjectLibrary(tmp_path)
+    lib.save(np.ones(1, np.float32), WEIGHTS_A, exemplar(1), (1, 2), object_id='cup')
+    edit_record(tmp_path / 'cup.json', **changes)
+    with pytest.raises(CorruptObject, match=problem):
+        lib.load('cup')
+
+
+def test_an_explicit_label_that_looks_automatic_does_not_move_the_counter(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    assert save(lib, 1).id == 'object-1'
+    save(lib, 2, 'object-0007')
+    assert save(lib, 3).id == 'object-2'
+    save(lib, 4, 'object-9')  # spelled as the counter spells it: never overwritten
+    assert save(lib, 5).id == 'object-10'
+
+
+def test_files_are_readable_by_other_users(tmp_path):
+    lib = ObjectLibrary(tmp_path / 'objects')
+    save(lib, 1, 'cup')
+    previous = os.umask(0o022)
+    os.umask(previous)
+    assert previous == 0o022, 'this test expects the usual umask'
+    assert (tmp_path / 'objects').stat().st_mode & 0o777 == 0o755
+    modes = {path.name.split('.')[-1]: path.stat().st_mode & 0o777
+             for path in (tmp_path / 'objects').iterdir()}
+    assert modes == {'json': 0o644, 'png': 0o644}
+
+
+def test_listing_parses_only_the_records_that_changed(tmp_path, monkeypatch):
+    lib = ObjectLibrary(tmp_path)
+    for seed in range(5):
+        save(lib, seed, 'o%d' % seed)
+    parsed = []
+    real = ObjectLibrary._read_record
+    monkeypatch.setattr(ObjectLibrary, '_read_record',
+                        lambda self, path: parsed.append(path.name) or real(self, path))
+    assert lib.most_recent_id() == 'o4' and len(parsed) == 5
+    parsed.clear()
+    assert lib.most_recent_id() == 'o4' and parsed == []
+    save(ObjectLibrary(tmp_path), 9, 'o1')  # another writer replaces one record
+    assert lib.most_recent_id() == 'o1' and parsed == ['o1.json']
+    (tmp_path / 'o2.json').unlink()
+    assert 'o2' not in lib.ids()
+
+
+def test_rename_keeps_the_record_and_refuses_a_taken_id(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    before = save(lib, 1, 'cup')
+    save(lib, 2, 'mug')
+    lib.rename('cup', 'red_cup')
+    renamed = lib.load('red_cup', WEIGHTS_A)
+    assert renamed.label == 'red_cup' and renamed.taught_at == before.taught_at
+    assert np.array_equal(renamed.feature, feature(1))
+    assert np.array_equal(renamed.exemplar, exemplar(1))
+    assert sorted(p.name.split('.')[0] for p in tmp_path.iterdir()) == [
+        'mug', 'mug', 'red_cup', 'red_cup']
+    with pytest.raises(ObjectExists, match="'mug' exists already"):
+        lib.rename('red_cup', 'mug')
+    with pytest.raises(ObjectNotFound, match="'cup'.*known: red_cup, mug|known: mug, red_cup"):
+        lib.rename('cup', 'x')
+    with pytest.raises(ValueError, match='not allowed'):
+        lib.rename('mug', '../mug')
+    assert np.array_equal(lib.load('mug').feature, feature(2))
