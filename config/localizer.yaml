@@ -7,3 +7,6 @@ localizer:
     label: ''                # id of the next taught object; empty: object-1, object-2, ...
     exemplar_crop_px: 48     # side of the exemplar crop stored with each object
     max_image_age_s: 2.0     # teach refuses a latest image older than this
+    require_hand: true       # refuse to teach when the weights' hand test sees no pointing hand
+    library_object: ''       # the object library/forget and library/rename act on
+    library_new_id: ''       # the id library/rename gives it

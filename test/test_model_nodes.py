@@ -18,7 +18,9 @@ These tests check the nodes' behaviour, not the model's accuracy (``evaluate`` m
 so they run a small untrained network saved to a temporary weights file.
 """
 
+import base64
 import json
+import os
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -33,6 +35,8 @@ from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
 from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.vision.hand import write_threshold
+from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.weights_io import save_weights
@@ -208,3 +212,124 @@ def test_the_precision_parameter_sets_the_backbone_arithmetic(ros_context, tmp_p
     with pytest.raises(StartupError, match=refusal):
         LocalizerNode(context=ros_context,
                       parameter_overrides=overrides + [Parameter('precision', value='half')])
+
+
+# Issue 17: no input brings a node down.
+
+@pytest.mark.parametrize('width, height', [(0, 0), (1, 1), (2, 2), (10000, 1), (41, 300)])
+def test_a_frame_smaller_than_the_receptive_field_is_refused_by_size(cell, scene, width,
+                                                                     height):
+    cell.show(np.zeros((height, width, 3), np.uint8))
+    for service in ('teach_object', 'find_object'):
+        response = cell.call(service)
+        assert not response.success
+    teach = cell.call('teach_object').message
+    if width and height:
+        assert '%dx%d is too small: the model needs at least 42x42 px' % (width, height) in teach
+    else:
+        assert 'is 0x0, empty' in teach
+    cell.show(scene)  # both nodes still serve
+    assert cell.call('teach_object').success
+    cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
+    assert cell.call('find_object').success
+
+
+def test_a_record_of_another_feature_length_is_refused_by_name(cell, scene, tmp_path):
+    cell.show(scene)
+    cell.localizer.set_parameters([Parameter('label', value='alpha')])
+    assert cell.call('teach_object').success
+    record = tmp_path / 'objects' / 'alpha.json'
+    data = json.loads(record.read_text())
+    data.update(feature_dim=10, feature=base64.b64encode(np.ones(10, '<f4').tobytes()).decode())
+    record.write_text(json.dumps(data))
+    for object_id in ('alpha', ''):
+        cell.finder.set_parameters([Parameter('object', value=object_id)])
+        response = cell.call('find_object')
+        assert not response.success
+        assert "'alpha' holds a feature of 10 values" in response.message
+    cell.localizer.set_parameters([Parameter('label', value='')])
+    assert cell.call('teach_object').success  # the finder still serves
+    assert cell.call('find_object').message.startswith('object-1: ')
+
+
+def test_a_corrupt_newest_record_is_named_and_no_older_object_is_used(cell, scene, tmp_path):
+    cell.show(scene)
+    cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
+    for label in ('alpha', 'beta'):
+        cell.localizer.set_parameters([Parameter('label', value=label)])
+        assert cell.call('teach_object').success
+    (tmp_path / 'objects' / 'beta.json').write_text('{"format": "pointing')
+    response = cell.call('find_object')
+    assert not response.success
+    assert "most recently taught object 'beta'" in response.message
+    assert 'alpha' in response.message and 'found' not in response.message
+    cell.finder.set_parameters([Parameter('object', value='alpha')])
+    assert cell.call('find_object').message.startswith('alpha: found')
+
+
+def test_find_says_which_object_it_chose_when_none_is_named(cell, scene):
+    cell.show(scene)
+    assert cell.call('teach_object').success
+    cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
+    assert 'the most recently taught object' in cell.call('find_object').message
+    cell.finder.set_parameters([Parameter('object', value='object-1')])
+    assert 'most recently' not in cell.call('find_object').message
+
+
+@pytest.fixture(scope='module')
+def handed_model(tmp_path_factory):
+    """Return a tiny model whose weights ship a hand threshold no untrained score reaches."""
+    path = str(tmp_path_factory.mktemp('weights') / 'handed.pt')
+    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {}, views=2)
+    write_threshold(path, 1e9, {})
+    return PointingModel.load(path)
+
+
+def test_teach_refuses_an_image_without_a_pointing_hand(ros_context, executor, spin_until,
+                                                        call, handed_model, scene, tmp_path):
+    cell = Cell(ros_context, executor, spin_until, call, handed_model, tmp_path / 'objects')
+    cell.show(scene)
+    response = cell.call('teach_object')
+    assert not response.success
+    assert response.message.startswith('no pointing hand seen in the latest image')
+    assert 'point at the object with your hand in view' in response.message
+    assert list((tmp_path / 'objects').iterdir()) == []
+    cell.localizer.set_parameters([Parameter('require_hand', value=False)])
+    assert cell.call('teach_object').success
+
+
+def test_not_found_prints_confidence_and_threshold_apart(cell, scene):
+    cell.show(scene)
+    assert cell.call('teach_object').success
+    cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
+    found = cell.call('find_object').message
+    confidence = float(found.split('confidence ')[1].split(';')[0])
+    # Just above the confidence: equal at two decimals, and still not found.
+    cell.finder.set_parameters([Parameter('confidence_threshold',
+                                          value=min(1.0, confidence + 0.004))])
+    message = cell.call('find_object').message
+    shown = message.split('(confidence ')[1].split(')')[0].split(' is below the threshold ')
+    assert len(shown) == 2 and shown[0] != shown[1], message
+
+
+def test_an_explicit_automatic_looking_label_leaves_the_counter(cell, scene):
+    cell.show(scene)
+    cell.localizer.set_parameters([Parameter('label', value='object-0007')])
+    assert cell.call('teach_object').message.startswith('object-0007: taught')
+    cell.localizer.set_parameters([Parameter('label', value='')])
+    assert cell.call('teach_object').message.startswith('object-1: taught')
+
+
+def test_library_files_are_readable_by_other_users(cell, scene, tmp_path):
+    cell.show(scene)
+    assert cell.call('teach_object').success
+    assert (tmp_path / 'objects').stat().st_mode & 0o777 == 0o755 & ~current_umask()
+    for path in (tmp_path / 'objects').iterdir():
+        assert path.stat().st_mode & 0o777 == 0o644 & ~current_umask(), path.name
+
+
+def current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

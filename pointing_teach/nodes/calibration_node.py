@@ -24,9 +24,9 @@ from typing import List, Optional
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.latest_image import LatestImage, NoImage
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.robot.calibration import (
@@ -34,7 +34,7 @@ from pointing_teach.robot.calibration import (
     CalibrationError, default_calibration_path, FRAME, load_point_pairs)
 
 
-class CalibrationNode(Node):
+class CalibrationNode(GuardedNode):
     """Hold the pixel -> robot calibration, make it on request, and apply it to object pixels."""
 
     def __init__(self, **kwargs) -> None:

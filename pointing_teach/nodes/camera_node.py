@@ -20,12 +20,12 @@ from typing import List, Optional
 
 import cv2
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from pointing_teach.capture import open_source, resize, SourceError
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.runtime import run_node, StartupError
 
@@ -35,7 +35,7 @@ ENCODINGS = ('bgr8', 'rgb8')
 REOPEN_PERIOD_S = 1.0
 
 
-class CameraNode(Node):
+class CameraNode(GuardedNode):
     """Publish frames of one source on ``image_raw``, stamped at capture."""
 
     def __init__(self, shutdown_at_end: bool = False, **kwargs) -> None:

@@ -30,11 +30,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot import protocol
 from pointing_teach.robot.kinematics import WorkspaceError
@@ -100,7 +100,7 @@ class _Refused(Exception):
     """A service cannot run now; the message says why and what to do."""
 
 
-class DobotNode(Node):
+class DobotNode(GuardedNode):
     """Drive a Dobot Magician: state topics, diagnostics, pick/home/suction/stop services."""
 
     def __init__(self, **kwargs) -> None:

@@ -51,8 +51,9 @@ class FinderNode(ModelNode):
     def _target(self) -> TaughtObject:
         object_id = str(self.get_parameter('object').value).strip()
         if object_id:
-            return self.library.load(object_id, self.model.weights_sha256)
-        return self.library.load_most_recent(self.model.weights_sha256)
+            return self.library.load(object_id, self.model.weights_sha256,
+                                     self.model.feature_dim)
+        return self.library.load_most_recent(self.model.weights_sha256, self.model.feature_dim)
 
     def _find(self, target: TaughtObject, image: StampedImage):
         result = self.model.find(image.rgb, target.feature)
@@ -68,7 +69,7 @@ class FinderNode(ModelNode):
                       response: Trigger.Response) -> Trigger.Response:
         try:
             target = self._target()
-            image = self.latest.get(self.max_image_age_s)
+            image = self.latest_image()
         except (LibraryError, ValueError, NoImage) as error:
             response.success, response.message = False, str(error)
             return response
@@ -78,8 +79,13 @@ class FinderNode(ModelNode):
             response.message = '%s: found at pixel (%.1f, %.1f), confidence %.2f' % (
                 target.id, result.pixel[0], result.pixel[1], result.confidence)
         else:
-            response.message = ('%s: not in the latest image (confidence %.2f is below the '
-                                'threshold %.2f)' % (target.id, result.confidence, threshold))
+            digits = distinguishing_digits(result.confidence, threshold)
+            response.message = ('%s: not in the latest image (confidence %.*f is below the '
+                                'threshold %.*f)' % (target.id, digits, result.confidence,
+                                                     digits, threshold))
+        if not str(self.get_parameter('object').value).strip():
+            response.message += ('; the most recently taught object (taught %s), as the object '
+                                 'parameter is empty' % target.taught_at)
         self.get_logger().info(response.message)
         return response
 
@@ -91,9 +97,17 @@ class FinderNode(ModelNode):
             return
         self._tracked_frame = arrived
         try:
-            self._find(self._target(), self.latest.get(self.max_image_age_s))
+            self._find(self._target(), self.latest_image())
         except (LibraryError, ValueError, NoImage) as error:
             self.get_logger().warning('tracking paused: %s' % error, throttle_duration_sec=5.0)
+
+
+def distinguishing_digits(value: float, other: float, fewest: int = 2, most: int = 6) -> int:
+    """Return the fewest decimals (from ``fewest``) at which two different values print apart."""
+    for digits in range(fewest, most):
+        if '%.*f' % (digits, value) != '%.*f' % (digits, other):
+            return digits
+    return most
 
 
 def main(args: Optional[List[str]] = None) -> int:

@@ -12,9 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``localizer`` node: ``teach_object`` finds the object the hand points at and stores it."""
+"""The ``localizer`` node: ``teach_object`` finds the object the hand points at and stores it.
 
-from typing import List, Optional
+It also manages the library it writes, with standard interfaces only (std_srvs/Trigger): the
+object parameters say which object, as ``label`` does for teach.
+
+- ``library/list``: ``message`` is JSON, ``{"library": dir, "objects": [{"id", "label",
+  "taught_at", "weights_sha256", "weights_match", "feature_dim", "confidence", "pixel",
+  "exemplar"}...], "problems": [{"file", "reason"}...]}``, objects oldest first, ``exemplar``
+  an absolute PNG path, ``weights_match`` whether the loaded model can find it.
+- ``library/forget``: deletes the object named by ``library_object``.
+- ``library/rename``: gives the object ``library_object`` the id ``library_new_id``.
+
+Their answers start with the object id, like teach's; a bad or unknown id is refused with the
+same message as teach gives.
+"""
+
+import json
+from typing import Callable, List, Optional
 
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
@@ -36,21 +51,44 @@ class LocalizerNode(ModelNode):
             description='Id under which the next teach stores the object (empty = object-N)'))
         self.declare_parameter('exemplar_crop_px', 48, ParameterDescriptor(
             description='Side of the exemplar crop stored with the object, in pixels'))
+        self.declare_parameter('require_hand', True, ParameterDescriptor(
+            description='Refuse to teach when no pointing hand is seen (by the hand threshold '
+                        'shipped with the weights; weights without one teach from any image)'))
+        self.declare_parameter('library_object', '', ParameterDescriptor(
+            description='Id of the object that library/forget and library/rename act on'))
+        self.declare_parameter('library_new_id', '', ParameterDescriptor(
+            description='The id that library/rename gives to library_object'))
         self._taught = self.create_publisher(PointStamped, 'taught_object', 10)
         self._overlay = self.create_overlay_publisher('localizer/attention')
-        self.create_service(Trigger, 'teach_object', self._teach,
-                            callback_group=self.inference_group)
+        # In teach's group: the library has one writer at a time.
+        for service, callback in (('teach_object', self._teach), ('library/list', self._list),
+                                  ('library/forget', self._forget),
+                                  ('library/rename', self._rename)):
+            self.create_service(Trigger, service, callback, callback_group=self.inference_group)
+        if self.model.hand_threshold is None:
+            self.get_logger().warning('these weights have no hand threshold: teach does not '
+                                      'check that a hand points (python -m '
+                                      'pointing_teach.vision.hand --write adds one)')
 
     def _teach(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         label = str(self.get_parameter('label').value).strip()
         try:
             if label:
                 validate_id(label)
-            image = self.latest.get(self.max_image_age_s)
+            image = self.latest_image()
         except (NoImage, ValueError) as error:
             response.success, response.message = False, str(error)
             return response
         result = self.model.teach(image.rgb)
+        if not result.hand_seen and self.get_parameter('require_hand').value:
+            response.success = False
+            response.message = (
+                'no pointing hand seen in the latest image (hand score %.1f, needs %.1f): point '
+                'at the object with your hand in view of the camera, clear of the object and of '
+                'the image border, and teach again'
+                % (result.hand_score, self.model.hand_threshold))
+            self.get_logger().info(response.message)
+            return response
         try:
             taught = self.library.save(
                 result.feature, self.model.weights_sha256,
@@ -68,6 +106,53 @@ class LocalizerNode(ModelNode):
             taught.id, result.pixel[0], result.pixel[1], result.confidence)
         self.get_logger().info(response.message)
         return response
+
+    def _list(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        listing = self.library.listing()
+        objects = [{'id': summary.id, 'label': summary.label, 'taught_at': summary.taught_at,
+                    'weights_sha256': summary.weights_sha256,
+                    'weights_match': (summary.weights_sha256 == self.model.weights_sha256
+                                      and summary.feature_dim == self.model.feature_dim),
+                    'feature_dim': summary.feature_dim, 'confidence': summary.confidence,
+                    'pixel': list(summary.pixel),
+                    'exemplar': str((self.library.directory / summary.exemplar).resolve())}
+                   for summary in listing.objects]
+        response.success = True
+        response.message = json.dumps({
+            'library': str(self.library.directory.resolve()), 'objects': objects,
+            'problems': [{'file': name, 'reason': reason} for name, reason in listing.problems]})
+        return response
+
+    def _managed(self, response: Trigger.Response,
+                 action: Callable[[str], str]) -> Trigger.Response:
+        """Run ``action(object_id)`` on ``library_object``; answer its line or the refusal."""
+        object_id = str(self.get_parameter('library_object').value).strip()
+        try:
+            if not object_id:
+                raise ValueError('set the library_object parameter to the id of the object to '
+                                 'act on first (library/list names them)')
+            response.message = action(validate_id(object_id))
+        except (LibraryError, OSError, ValueError) as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.success = True
+        self.get_logger().info(response.message)
+        return response
+
+    def _forget(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        def forget(object_id: str) -> str:
+            self.library.remove(object_id)
+            return '%s: forgotten' % object_id
+        return self._managed(response, forget)
+
+    def _rename(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        def rename(object_id: str) -> str:
+            new_id = str(self.get_parameter('library_new_id').value).strip()
+            if not new_id:
+                raise ValueError('set the library_new_id parameter to the new id first')
+            self.library.rename(object_id, new_id)
+            return '%s: renamed from %s' % (new_id, object_id)
+        return self._managed(response, rename)
 
 
 def main(args: Optional[List[str]] = None) -> int:

@@ -18,19 +18,19 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from pointing_teach.library import default_library_dir, ObjectLibrary
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_codec import array_to_image
-from pointing_teach.nodes.latest_image import LatestImage
+from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
 from pointing_teach.nodes.runtime import StartupError
-from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
 from pointing_teach.vision.weights_io import WeightsError
 
 
-class ModelNode(Node):
+class ModelNode(GuardedNode):
     """A node that runs the shipped model on the latest image in its own callback group.
 
     Inference runs in ``inference_group``, images arrive in the default group: on a
@@ -71,6 +71,16 @@ class ModelNode(Node):
     def max_image_age_s(self) -> float:
         """The current ``max_image_age_s`` parameter."""
         return float(self.get_parameter('max_image_age_s').value)
+
+    def latest_image(self) -> StampedImage:
+        """Return the latest image if the model can take it, else raise NoImage saying why."""
+        image = self.latest.get(self.max_image_age_s)
+        try:
+            check_image(image.rgb)
+        except ImageTooSmall as error:
+            raise NoImage('the latest image on %s cannot be used: %s; publish larger frames'
+                          % (self.latest.subscription.topic_name, error)) from None
+        return image
 
     def publish_overlay(self, publisher, rgb: np.ndarray, header: Header) -> None:
         """Publish an RGB overlay with the header of the image it was drawn from."""

@@ -25,12 +25,12 @@ from typing import List, Optional
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.library import ros_home
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot.emulator import MagicianEmulator
@@ -42,7 +42,7 @@ def default_emulator_link() -> str:
     return str(ros_home() / 'pointing_teach' / 'sim_magician')
 
 
-class SimCellNode(Node):
+class SimCellNode(GuardedNode):
     """Publish the simulated camera, host the emulated arm, and serve the ``sim/*`` services."""
 
     def __init__(self, **kwargs) -> None:

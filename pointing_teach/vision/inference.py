@@ -57,11 +57,15 @@ PATCH_SIDE = 2 * PATCH_RADIUS_PX + 1
 class TeachResult:
     """What :meth:`PointingModel.teach` saw; maps are (h, w) float32 at feature resolution.
 
-    ``confidence`` is the share of the attention x_o* within 1.5 cells (6 px) of ``pixel``.
+    ``confidence`` is the share of the attention x_o* within 1.5 cells (6 px) of ``pixel``;
+    ``hand_score`` the hand-presence score (:mod:`.hand`), ``hand_seen`` whether it reaches the
+    weights file's ``hand_threshold`` (always True for a file without one).
     """
 
     pixel: Tuple[float, float]
     confidence: float
+    hand_score: float
+    hand_seen: bool
     feature: np.ndarray  # (views * D + 64 + 2523,) float32: f of each view, colours, pixels
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
@@ -84,6 +88,10 @@ class FindResult:
     response: np.ndarray
 
 
+class ImageTooSmall(ValueError):
+    """An image narrower or lower than the receptive field; the message names the minimum."""
+
+
 def check_image(image_rgb: np.ndarray) -> None:
     """Raise ValueError unless the image is (H, W, 3) uint8 with H, W >= the receptive field."""
     if not isinstance(image_rgb, np.ndarray) or image_rgb.dtype != np.uint8 or \
@@ -91,8 +99,9 @@ def check_image(image_rgb: np.ndarray) -> None:
         raise ValueError('expected an (H, W, 3) uint8 RGB image, got %s %s' % (
             getattr(image_rgb, 'dtype', type(image_rgb)), getattr(image_rgb, 'shape', '')))
     if min(image_rgb.shape[:2]) < RECEPTIVE_FIELD:
-        raise ValueError('image %dx%d is smaller than the %d px receptive field'
-                         % (image_rgb.shape[1], image_rgb.shape[0], RECEPTIVE_FIELD))
+        raise ImageTooSmall('image %dx%d is too small: the model needs at least %dx%d px (its '
+                            'receptive field)' % (image_rgb.shape[1], image_rgb.shape[0],
+                                                  RECEPTIVE_FIELD, RECEPTIVE_FIELD))
 
 
 class PointingModel:
@@ -112,6 +121,9 @@ class PointingModel:
         self.config: ModelConfig = net.config
         self.scene: SceneConfig = scene_from_dict(info['scene'])
         self.threshold = float(info['threshold'])
+        # Absent from files older than the hand-presence test: then the test is off.
+        hand_threshold = info.get('hand_threshold')
+        self.hand_threshold = None if hand_threshold is None else float(hand_threshold)
         self.views = check_views(int(info['views']) if views is None else views)
         self.rule = finder_rule(info)
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')
@@ -140,9 +152,12 @@ class PointingModel:
         near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
             CONFIDENCE_RADIUS_CELLS * STRIDE
         hand = out['hand_xy'][0].numpy()
+        hand_score = float(out['hand_peak'][0])
         return TeachResult(
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
+            hand_score=hand_score,
+            hand_seen=self.hand_threshold is None or hand_score >= self.hand_threshold,
             feature=torch.cat([out['feature'][0], out['colour'][0], out['patch'][0].flatten()]
                               ).numpy().astype(np.float32),
             hand_pixel=(float(hand[0]), float(hand[1])),

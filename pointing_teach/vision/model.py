@@ -257,12 +257,15 @@ class PointingNet(nn.Module):
 
         Returns x_f, x_o, x_m, x_o* (attention), p_h, p_o (B, K), p_o_cells (B, K, h, w),
         hand_xy (B, 2), target_xy (B, 2; global soft-argmax, for training), peak_xy (B, 2;
-        around the peak, for use) in pixels and the feature f (B, C).
+        around the peak, for use) in pixels, the feature f (B, C) and ``hand_peak`` (B,), the
+        highest hand-position logit: how strongly the likeliest hand cell looks like a hand
+        (p_h is a softmax, so it names a cell even where there is no hand).
         """
         x_f = self.backbone(images)
         gain = self.config.logit_gain
         x_o = gain * self.objectness(x_f)[:, 0]
-        p_h = spatial_softmax(gain * self.hand_position(x_f)[:, 0])
+        x_hp = gain * self.hand_position(x_f)[:, 0]
+        p_h = spatial_softmax(x_hp)
         # An orientation distribution at every cell; the hand's is its p_h-weighted mean.
         x_ho = self.hand_orientation(x_f)
         if self.orientation_basis is not None:
@@ -280,7 +283,7 @@ class PointingNet(nn.Module):
         return {'x_f': x_f, 'x_o': x_o, 'x_m': x_m, 'attention': attention, 'p_h': p_h,
                 'p_o': p_o, 'p_o_cells': p_o_cells, 'hand_xy': soft_argmax(p_h),
                 'target_xy': soft_argmax(attention), 'peak_xy': peak_soft_argmax(attention),
-                'feature': feature}
+                'feature': feature, 'hand_peak': x_hp.flatten(1).max(1).values}
 
     def presence_of(self, best_cosine: torch.Tensor) -> torch.Tensor:
         """Return "the object is here" in [0, 1] from the best cosine similarity (B,)."""

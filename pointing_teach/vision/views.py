@@ -132,7 +132,8 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
 
     ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention,
     ``feature`` is (B, views * D), ``colour`` (B, M) the colour histogram and ``patch``
-    (B, 3, S, S) the pixels at ``peak_xy``; the other maps are those of view 0.
+    (B, 3, S, S) the pixels at ``peak_xy``, ``hand_peak`` (B,) the views' mean; the other maps
+    are those of view 0.
     """
     batch = images.shape[0]
     out = net.teach(mirrored(symmetric_crop(images), check_views(views)))
@@ -144,6 +145,7 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
     combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
                     feature=out['feature'].view(views, batch, -1).transpose(0, 1)
                     .reshape(batch, -1),
+                    hand_peak=out['hand_peak'].view(views, batch).mean(0),
                     colour=colour_histograms(images, peak_xy[:, None])[:, 0],
                     patch=object_patches(images, peak_xy))
     return combined
