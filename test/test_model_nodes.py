@@ -333,3 +333,47 @@ def current_umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+def test_the_library_is_listed_renamed_and_forgotten_over_ros(cell, scene, tiny_model,
+                                                              tmp_path):
+    cell.show(scene)
+    for label in ('cup', 'mug'):
+        cell.localizer.set_parameters([Parameter('label', value=label)])
+        assert cell.call('teach_object').success
+    (tmp_path / 'objects' / 'broken.json').write_text('{')
+    listing = cell.call('library/list')
+    assert listing.success
+    listed = json.loads(listing.message)
+    assert listed['library'] == str((tmp_path / 'objects').resolve())
+    assert [entry['id'] for entry in listed['objects']] == ['cup', 'mug']
+    cup = listed['objects'][0]
+    assert cup['weights_sha256'] == tiny_model.weights_sha256 and cup['weights_match']
+    assert cup['feature_dim'] == tiny_model.feature_dim and cup['taught_at']
+    assert os.path.isfile(cup['exemplar']) and cup['exemplar'].endswith('.png')
+    assert [problem['file'] for problem in listed['problems']] == ['broken.json']
+
+    def manage(service, **parameters):
+        cell.localizer.set_parameters([Parameter(k, value=v) for k, v in parameters.items()])
+        return cell.call(service)
+
+    assert manage('library/rename', library_object='cup', library_new_id='red_cup').message == \
+        'red_cup: renamed from cup'
+    refused = manage('library/rename', library_object='mug', library_new_id='red_cup')
+    assert not refused.success and "'red_cup' exists already" in refused.message
+    bad = manage('library/rename', library_object='mug', library_new_id='../mug')
+    assert not bad.success and 'is not allowed' in bad.message
+    assert manage('library/forget', library_object='mug').message == 'mug: forgotten'
+    unknown = manage('library/forget', library_object='mug')
+    assert not unknown.success and "no taught object 'mug'" in unknown.message
+    assert 'red_cup' in unknown.message
+    bad = manage('library/forget', library_object='../etc/passwd')
+    teach_refusal = manage('teach_object', label='../etc/passwd')
+    assert not bad.success and bad.message == teach_refusal.message
+    empty = manage('library/forget', library_object='')
+    assert not empty.success and 'set the library_object parameter' in empty.message
+    listed = json.loads(cell.call('library/list').message)
+    assert [entry['id'] for entry in listed['objects']] == ['red_cup']
+    cell.finder.set_parameters([Parameter('object', value='red_cup'),
+                                Parameter('confidence_threshold', value=0.0)])
+    assert cell.call('find_object').message.startswith('red_cup: found')
