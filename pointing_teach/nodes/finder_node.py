@@ -84,8 +84,7 @@ class FinderNode(ModelNode):
                                 'threshold %.*f)' % (target.id, digits, result.confidence,
                                                      digits, threshold))
         if not str(self.get_parameter('object').value).strip():
-            response.message += ('; the most recently taught object (taught %s), as the object '
-                                 'parameter is empty' % target.taught_at)
+            response.message += '; the most recently taught object, as object is empty'
         self.get_logger().info(response.message)
         return response
 

@@ -52,6 +52,7 @@ from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.data import (Batch, collate, font_generator, is_present,
                                         VALIDATION_SEED)
 from pointing_teach.vision.figures import plot_curves
+from pointing_teach.vision.hand import calibrate as calibrate_hand
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
@@ -515,7 +516,7 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
            views: int, rule: FinderRule) -> None:
     """Calibrate the threshold for the matching rule, then write weights, metrics, curves."""
     model = result['model']
-    threshold = 0.5
+    threshold, hand_threshold = 0.5, None
     metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
                'final': result['history'][-1] if result['history'] else {}}
     if model_config.head == 'pointing':
@@ -525,11 +526,12 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
             presence_scores(model, generator, VALIDATION_SEED, 400, False, views, rule))
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
+        hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views)
     else:
         views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
-        save_weights(path, model, scene, threshold, metrics, views, rule)
+        save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
     plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))

@@ -19,7 +19,9 @@ Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
 ``colour_weight``, ``patch_weight`` and ``max_scale`` (the :class:`~.views.FinderRule` by which
 the finder weighs the taught colours and pixels in; the threshold is calibrated for it and the
-views), ``metrics`` (training and evaluation figures) and ``state_dict``.
+views), ``hand_threshold`` (the hand-presence score below which teach sees no pointing hand,
+:mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
+``metrics`` (training and evaluation figures) and ``state_dict``.
 """
 
 import dataclasses
@@ -57,18 +59,20 @@ def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
 
 
 def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: float,
-                 metrics: Dict[str, Any], views: int = 1, rule: FinderRule = FinderRule()
-                 ) -> None:
-    """Write ``model`` with its configs, presence threshold, matching rule and metrics.
+                 metrics: Dict[str, Any], views: int = 1, rule: FinderRule = FinderRule(),
+                 hand_threshold: Optional[float] = None) -> None:
+    """Write ``model`` with its configs, thresholds, matching rule and metrics.
 
-    The threshold holds for the rule: ``views`` and ``rule`` (:mod:`.views`).
+    The threshold holds for the rule: ``views`` and ``rule`` (:mod:`.views`);
+    ``hand_threshold`` None leaves teach's hand test off.
     """
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    hand = {} if hand_threshold is None else {'hand_threshold': float(hand_threshold)}
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
                 'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
                 'views': int(views), **{name: float(value) for name, value
                                         in dataclasses.asdict(rule).items()},
-                'metrics': metrics,
+                **hand, 'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
 
