@@ -27,6 +27,7 @@ SUBCOMMANDS = {
     'model': 'pointing_teach.benchmarks.model',
     'codec': 'pointing_teach.benchmarks.codec',
     'dobot': 'pointing_teach.benchmarks.dobot',
+    'library': 'pointing_teach.benchmarks.library',
 }
 DEFAULT = 'model'
 
