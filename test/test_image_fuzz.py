@@ -12,11 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Random sensor_msgs/Image messages into the localizer and the finder over rclpy.
+"""Random sensor_msgs/Image messages into the localizer, finder and calibration over rclpy.
 
 Sizes 0-4096, every encoding of sensor_msgs' image_encodings.hpp (and a few that are none),
 random ``step``, byte order and data length. Each message is followed by a teach or a find
-call, which must answer within 5 s; no callback may raise (the executor would re-raise it
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.image_codec import ENCODINGS as CODEC_ENCODINGS
 here). Most buffers are small, so the 2,000 messages take seconds; a few are full frames.
 """
 
@@ -28,6 +29,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 
+from pointing_teach.nodes.calibration_node import CalibrationNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, ENCODINGS as CODEC_ENCODINGS
 from pointing_teach.nodes.localizer_node import LocalizerNode
@@ -86,12 +88,15 @@ def test_random_images_never_bring_the_nodes_down(ros_context, executor, tiny_mo
                               parameter_overrides=[library])
     finder = FinderNode(model=tiny_model, context=ros_context, parameter_overrides=[
         library, Parameter('confidence_threshold', value=0.0)])
+    calibration = CalibrationNode(context=ros_context, parameter_overrides=[
+        Parameter('calibration_file', value=str(tmp_path / 'calibration.yaml'))])
     client = rclpy.create_node('fuzzer', context=ros_context)
-    for node in (localizer, finder, client):
+    listeners = (localizer, finder, calibration)
+    for node in listeners + (client,):
         executor.add_node(node)
     camera = client.create_publisher(Image, 'image_raw', 10)
     services = {name: client.create_client(Trigger, name)
-                for name in ('teach_object', 'find_object')}
+                for name in ('teach_object', 'find_object', 'calibrate')}
 
     def wait(condition, timeout: float) -> bool:
         # Short spins: a callback handed to the executor's pool finishes after spin_once returns.
@@ -103,11 +108,11 @@ def test_random_images_never_bring_the_nodes_down(ros_context, executor, tiny_mo
         return True
 
     def show(msg: Image) -> None:
-        before = (localizer.latest.received_at, finder.latest.received_at)
+        before = [node.latest.received_at for node in listeners]
 
         def arrived() -> bool:
             return all(node.latest.received_at not in (None, seen)
-                       for node, seen in zip((localizer, finder), before))
+                       for node, seen in zip(listeners, before))
 
         for _ in range(20):
             camera.publish(msg)
@@ -132,9 +137,14 @@ def test_random_images_never_bring_the_nodes_down(ros_context, executor, tiny_mo
     for index in range(MESSAGES):
         msg = random_image(rng)
         show(msg)
-        response = answer('teach_object' if index % 2 else 'find_object')
-        refused += not response.success
-        assert '\n' not in response.message and 'Traceback' not in response.message
+        responses = [answer('teach_object' if index % 2 else 'find_object')]
+        if index % 4 == 0:
+            responses.append(answer('calibrate'))
+        refused += not responses[0].success
+        for response in responses:
+            # Every refusal is the node's own: none fell through to the guard (nodes/guard.py).
+            assert 'failed unexpectedly' not in response.message, response.message
+            assert '\n' not in response.message and 'Traceback' not in response.message
     wall_s = time.monotonic() - start
     print('%d random images, %d refused, %.1f s' % (MESSAGES, refused, wall_s))
     assert refused < MESSAGES  # some reached the model
