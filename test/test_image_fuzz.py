@@ -16,9 +16,9 @@
 
 Sizes 0-4096, every encoding of sensor_msgs' image_encodings.hpp (and a few that are none),
 random ``step``, byte order and data length. Each message is followed by a teach or a find
-from pointing_teach.nodes.image_codec import array_to_image
-from pointing_teach.nodes.image_codec import ENCODINGS as CODEC_ENCODINGS
-here). Most buffers are small, so the 2,000 messages take seconds; a few are full frames.
+call (every fourth also by a calibrate), which must answer within 5 s; no callback may raise
+(the executor would re-raise it here). Most buffers are small, so the 2,000 messages take
+seconds; a few are full frames.
 """
 
 import time
@@ -31,7 +31,8 @@ from std_srvs.srv import Trigger
 
 from pointing_teach.nodes.calibration_node import CalibrationNode
 from pointing_teach.nodes.finder_node import FinderNode
-from pointing_teach.nodes.image_codec import array_to_image, ENCODINGS as CODEC_ENCODINGS
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.image_codec import ENCODINGS as CODEC_ENCODINGS
 from pointing_teach.nodes.localizer_node import LocalizerNode
 
 # sensor_msgs/image_encodings.hpp (Jazzy).
