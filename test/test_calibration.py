@@ -103,6 +103,9 @@ def test_board_of_the_wrong_size_and_no_board_are_clear_errors():
     cv2.circle(table, (300, 200), 40, (20, 200, 30), -1)
     with pytest.raises(CalibrationError, match='whole board with its white margin in view'):
         calibration.calibrate_from_image(table, SMALL_BOARD, pose)
+    for empty in (np.zeros((0, 0, 3), np.uint8), np.zeros((0, 640), np.uint8)):
+        with pytest.raises(CalibrationError, match='the image is empty'):
+            calibration.calibrate_from_image(empty, SMALL_BOARD, pose)
 
 
 def test_board_without_a_black_and_a_white_end_is_refused():

@@ -224,10 +224,7 @@ def test_a_frame_smaller_than_the_receptive_field_is_refused_by_size(cell, scene
         response = cell.call(service)
         assert not response.success
     teach = cell.call('teach_object').message
-    if width and height:
-        assert '%dx%d is too small: the model needs at least 42x42 px' % (width, height) in teach
-    else:
-        assert 'is 0x0, empty' in teach
+    assert '%dx%d is too small: the model needs at least 42x42 px' % (width, height) in teach
     cell.show(scene)  # both nodes still serve
     assert cell.call('teach_object').success
     cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])

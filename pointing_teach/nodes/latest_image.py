@@ -54,11 +54,10 @@ def to_rgb(msg: Image) -> np.ndarray:
     if msg.encoding not in _TO_RGB:
         raise ValueError('cannot use %s images: publish one of %s'
                          % (msg.encoding, ', '.join(_TO_RGB)))
-    if msg.width == 0 or msg.height == 0:  # OpenCV refuses to convert an empty image
-        raise ValueError('the image is %dx%d, empty: publish frames with pixels'
-                         % (msg.width, msg.height))
     array = image_to_array(msg)
     code = _TO_RGB[msg.encoding]
+    if array.size == 0:  # OpenCV asserts on an empty image; its users refuse it by size
+        return np.zeros((msg.height, msg.width, 3), np.uint8)
     return array.copy() if code is None else cv2.cvtColor(array, code)
 
 

@@ -376,6 +376,9 @@ def find_board_corners(image: np.ndarray, board: BoardSpec) -> np.ndarray:
     i.e. :meth:`BoardSpec.corner_points_mm` row for row. Raises CalibrationError when no board is
     found or its orientation cannot be told.
     """
+    if np.asarray(image).size == 0:  # OpenCV asserts on an empty image
+        raise CalibrationError('the image is empty (%s): no board can be in it'
+                               % 'x'.join(str(side) for side in np.shape(image)[1::-1]))
     grey = _grey(image)
     grid = _detect(grey, board)
     if grid is None:
