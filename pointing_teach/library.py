@@ -237,6 +237,15 @@ class ObjectLibrary:
     def _json_path(self, object_id: str) -> pathlib.Path:
         return self.directory / (validate_id(object_id) + '.json')
 
+    def _existing(self, object_id: str) -> pathlib.Path:
+        """Return the record path of ``object_id``; ObjectNotFound naming the known ids."""
+        path = self._json_path(object_id)
+        if not path.exists():
+            raise ObjectNotFound('no taught object %r in %s (known: %s): teach it first or pick '
+                                 'one of the known ids' % (object_id, self.directory,
+                                                           ', '.join(self.ids()) or 'none'))
+        return path
+
     def next_auto_id(self) -> str:
         """Return ``object-N`` with N one above the highest N in use (1 for an empty library).
 
@@ -393,11 +402,7 @@ class ObjectLibrary:
         differs from the fingerprint stored with the vector, or ``feature_dim`` is given and
         differs from the vector's length (the loaded model could not compare it).
         """
-        path = self._json_path(object_id)
-        if not path.exists():
-            known = ', '.join(self.ids()) or 'none'
-            raise ObjectNotFound('no taught object %r in %s (known: %s): teach it first or pick '
-                                 'one of the known ids' % (object_id, self.directory, known))
+        path = self._existing(object_id)
         record = self._read_record(path)
         if expected_weights_sha256 and record['weights_sha256'] != expected_weights_sha256:
             raise WeightsMismatch(
@@ -450,12 +455,13 @@ class ObjectLibrary:
         between leaves both, never neither.
         """
         validate_id(new_id)
-        path = self._json_path(object_id)
-        if not path.exists():
-            raise ObjectNotFound('no taught object %r in %s (known: %s)'
-                                 % (object_id, self.directory, ', '.join(self.ids()) or 'none'))
+        path = self._existing(object_id)
         if new_id == object_id:
             return
+        taken = ObjectExists('cannot rename %r to %r: an object %r exists already; forget or '
+                             'rename it first' % (object_id, new_id, new_id))
+        if self._json_path(new_id).exists():
+            raise taken
         record = self._read_record(path)
         try:
             png = (self.directory / record['exemplar']).read_bytes()
@@ -468,18 +474,13 @@ class ObjectLibrary:
         record['id'] = new_id
         try:
             self._write(record, png, exclusive=True)
-        except FileExistsError:
-            raise ObjectExists('cannot rename %r to %r: an object %r exists already; forget or '
-                               'rename it first' % (object_id, new_id, new_id)) from None
+        except FileExistsError:  # taken since the check above
+            raise taken from None
         self.remove(object_id)
 
     def remove(self, object_id: str) -> None:
         """Delete a record and its exemplar; ObjectNotFound when there is none."""
-        path = self._json_path(object_id)
-        if not path.exists():
-            raise ObjectNotFound('no taught object %r in %s (known: %s)'
-                                 % (object_id, self.directory, ', '.join(self.ids()) or 'none'))
-        path.unlink()
+        self._existing(object_id).unlink()
         self._remove_stale_exemplars(object_id, keep=None)
 
 

@@ -356,6 +356,7 @@ def test_rename_keeps_the_record_and_refuses_a_taken_id(tmp_path):
         'mug', 'mug', 'red_cup', 'red_cup']
     with pytest.raises(ObjectExists, match="'mug' exists already"):
         lib.rename('red_cup', 'mug')
+    assert len(list(tmp_path.iterdir())) == 4  # nothing written for the refused rename
     with pytest.raises(ObjectNotFound, match="'cup'.*known: red_cup, mug|known: mug, red_cup"):
         lib.rename('cup', 'x')
     with pytest.raises(ValueError, match='not allowed'):
