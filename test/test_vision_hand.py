@@ -19,8 +19,8 @@ import pytest
 import torch
 
 from pointing_teach.vision.data import font_generator, VALIDATION_SEED
-from pointing_teach.vision.hand import (ACCEPT_TARGET, REFUSE_TARGET, separating_threshold,
-                                        write_threshold)
+from pointing_teach.vision.hand import (ACCEPT_TARGET, main, REFUSE_TARGET,
+                                        separating_threshold, write_threshold)
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig
@@ -62,3 +62,17 @@ def test_weights_without_a_hand_threshold_teach_from_any_image(tmp_path) -> None
     write_threshold(path, 1e9, {'calibration': 'a test'})
     assert PointingModel.load(path).hand_threshold == 1e9
     assert not PointingModel.load(path).teach(np.zeros((60, 60, 3), np.uint8)).hand_seen
+
+
+def test_the_command_stores_a_threshold_and_reports_one_line_errors(tmp_path, capsys) -> None:
+    path = str(tmp_path / 'tiny.pt')
+    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {'kept': 1}, views=2)
+    assert main(['--weights', path, '--samples', '6', '--write']) == 0
+    printed = capsys.readouterr().out
+    assert 'training pairs (calibration): 6 scenes with a hand' in printed
+    stored = torch.load(path, weights_only=True)
+    assert 'hand_threshold %.3f' % stored['hand_threshold'] in printed
+    assert stored['metrics']['kept'] == 1 and stored['metrics']['hand_presence']['pairs'] == 6
+    assert main(['--weights', str(tmp_path / 'missing.pt')]) == 1
+    assert capsys.readouterr().err.startswith('hand: error: weights file ')
