@@ -56,6 +56,8 @@ def to_rgb(msg: Image) -> np.ndarray:
                          % (msg.encoding, ', '.join(_TO_RGB)))
     array = image_to_array(msg)
     code = _TO_RGB[msg.encoding]
+    if array.size == 0:  # OpenCV asserts on an empty image; its users refuse it by size
+        return np.zeros((msg.height, msg.width, 3), np.uint8)
     return array.copy() if code is None else cv2.cvtColor(array, code)
 
 
