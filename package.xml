@@ -26,6 +26,7 @@
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-fonttools</exec_depend>
+  <exec_depend>python3-aiohttp</exec_depend>
   <exec_depend>fonts-noto-color-emoji</exec_depend>
 
   <test_depend>python3-flake8</test_depend>

@@ -7,3 +7,8 @@ localizer:
     label: ''                # id of the next taught object; empty: object-1, object-2, ...
     exemplar_crop_px: 48     # side of the exemplar crop stored with each object
     max_image_age_s: 2.0     # teach refuses a latest image older than this
+    auto_teach: false        # hands-free: teach when the hand holds still over an object
+    auto_teach_hold_s: 2.0
+    auto_teach_radius_px: 12.0     # how far the pointed-at spot may wander while still
+    auto_teach_min_confidence: 0.3 # below it no hand counts as pointing (the hand left)
+    auto_teach_period_s: 0.5       # how often the hand is looked for while auto_teach is on

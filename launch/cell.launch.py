@@ -15,7 +15,8 @@
 """Launch the cell as separate processes: ``ros2 launch pointing_teach cell.launch.py``.
 
 ``hardware:=false`` (the default) runs the simulated cell; ``hardware:=true`` the camera and the
-Magician. Each node reads its parameter file from the package's config/ folder; pass your own
+Magician; ``console:=false`` leaves out the operator's web console. Each node reads its parameter
+file from the package's config/ folder; pass your own
 with ``<node>_params:=/path/to/file.yaml``.
 """
 
@@ -29,9 +30,10 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 PACKAGE = 'pointing_teach'
-# The nodes of both cells, and where they come from: 'sim' only simulated, 'hw' only hardware.
+# The nodes of both cells, and when they run: 'sim' only simulated, 'hw' only hardware,
+# 'console' unless console:=false.
 NODES = [('sim_cell', 'sim'), ('camera', 'hw'), ('dobot', None), ('localizer', None),
-         ('finder', None), ('calibration', None)]
+         ('finder', None), ('calibration', None), ('console', 'console')]
 SIM_ARM_PORT = os.path.join(os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')),
                             PACKAGE, 'sim_magician')
 
@@ -41,13 +43,16 @@ def generate_launch_description() -> LaunchDescription:
     config = os.path.join(get_package_share_directory(PACKAGE), 'config')
     hardware = LaunchConfiguration('hardware')
     actions = [DeclareLaunchArgument('hardware', default_value='false',
-                                     description='true: real camera and Magician')]
+                                     description='true: real camera and Magician'),
+               DeclareLaunchArgument('console', default_value='true',
+                                     description="false: no operator's web console")]
     for name, only in NODES:
         params = LaunchConfiguration(name + '_params')
         actions.append(DeclareLaunchArgument(
             name + '_params', default_value=os.path.join(config, name + '.yaml'),
             description='parameter file of the %s node' % name))
-        condition = {'sim': UnlessCondition(hardware), 'hw': IfCondition(hardware)}.get(only)
+        condition = {'sim': UnlessCondition(hardware), 'hw': IfCondition(hardware),
+                     'console': IfCondition(LaunchConfiguration('console'))}.get(only)
         if name == 'dobot':
             # In simulation the arm is the emulator behind sim_cell's link.
             actions.append(Node(package=PACKAGE, executable=name, name=name,

@@ -38,7 +38,8 @@ def test_every_launched_executable_is_a_console_script():
                if ep.group == 'console_scripts'}
     names = [name for name, _ in _nodes()]
     assert set(names) <= scripts
-    assert {'sim_cell', 'camera', 'dobot', 'localizer', 'finder', 'calibration'} == set(names)
+    assert {'sim_cell', 'camera', 'dobot', 'localizer', 'finder', 'calibration',
+            'console'} == set(names)
 
 
 def test_every_parameter_file_it_names_exists():

@@ -21,6 +21,7 @@ in metres in ``magician_base`` (REP-103).
 import threading
 from typing import List, Optional
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -82,6 +83,8 @@ class CalibrationNode(Node):
         self._position = self.create_publisher(PointStamped, 'object_position', 10)
         self.create_subscription(PointStamped, 'object_pixel', self._convert, 10)
         self.create_service(Trigger, 'calibrate', self._calibrate, callback_group=group)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics)
 
     @property
     def calibration(self) -> Optional[Calibration]:
@@ -124,6 +127,21 @@ class CalibrationNode(Node):
                              calibration.rms_error_mm, calibration.max_error_mm, self._path))
         self.get_logger().info(response.message)
         return response
+
+    def _publish_diagnostics(self) -> None:
+        calibration = self.calibration
+        status = DiagnosticStatus(name='calibration', hardware_id=self._path)
+        if calibration is None:
+            status.level = DiagnosticStatus.WARN
+            status.message = ('not calibrated: put the chessboard in view and call calibrate; '
+                              'object_position is not published until then')
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = 'calibrated from %s: RMS %.2f mm, max %.2f mm' % (
+                calibration.source, calibration.rms_error_mm, calibration.max_error_mm)
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
 
     def _convert(self, msg: PointStamped) -> None:
         calibration = self.calibration

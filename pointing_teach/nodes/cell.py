@@ -16,7 +16,8 @@
 
 By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
 Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
-node and the ``dobot`` node talk to the real devices. Each node starts from the package's
+node and the ``dobot`` node talk to the real devices. The operator's web console comes along
+unless ``--no-console`` is given. Each node starts from the package's
 parameter file (config/<node>.yaml, as the launch file does: camera device 0, arm on
 /dev/ttyUSB0); ``--ros-args --params-file`` or ``-p node:name:=value`` given to ``cell`` come
 after them and win. Each node keeps its own name, so ``ros2 param set /finder object cup``
@@ -39,6 +40,7 @@ from rclpy.utilities import remove_ros_args
 from pointing_teach.library import ros_home
 from pointing_teach.nodes.calibration_node import CalibrationNode
 from pointing_teach.nodes.camera_node import CameraNode
+from pointing_teach.nodes.console_node import ConsoleNode
 from pointing_teach.nodes.dobot_node import DobotNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
@@ -47,8 +49,8 @@ from pointing_teach.nodes.sim_cell_node import SimCellNode
 
 
 PACKAGE = 'pointing_teach'
-SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration')
-HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration')
+SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration', 'console')
+HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 
 
 def package_config_dir() -> Optional[str]:
@@ -83,11 +85,11 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
     """Return per-node parameter overrides that keep a simulated cell's files in ``directory``."""
     base = directory or str(ros_home() / 'pointing_teach' / 'sim')
     library = Parameter('library_dir', value=base + '/objects')
-    return {'localizer': [library], 'finder': [library],
+    return {'localizer': [library], 'finder': [library], 'console': [library],
             'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
 
 
-def build_cell(hardware: bool = False, overrides: Optional[dict] = None,
+def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console: bool = False,
                **node_kwargs) -> List[Node]:
     """Create the nodes of the cell; on a failure, destroy those already made and re-raise.
 
@@ -115,6 +117,8 @@ def build_cell(hardware: bool = False, overrides: Optional[dict] = None,
         add(LocalizerNode, 'localizer')
         add(FinderNode, 'finder')
         add(CalibrationNode, 'calibration')
+        if console:
+            add(ConsoleNode, 'console')
     except BaseException:
         for node in reversed(nodes):
             node.destroy_node()
@@ -128,6 +132,8 @@ def main(args: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='cell', description=__doc__.splitlines()[0])
     parser.add_argument('--hardware', action='store_true',
                         help='use the camera and the Magician instead of the simulated cell')
+    parser.add_argument('--no-console', action='store_true',
+                        help="do not start the operator's web console")
     options = parser.parse_args(remove_ros_args(args)[1:])
-    return run_nodes(lambda: build_cell(options.hardware),
+    return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
                      with_package_parameters(args, options.hardware), threads=8)

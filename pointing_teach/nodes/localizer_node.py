@@ -21,6 +21,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
+from pointing_teach.nodes.hands_free import HandsFreeTeaching
 from pointing_teach.nodes.latest_image import NoImage
 from pointing_teach.nodes.model_node import ModelNode
 from pointing_teach.nodes.runtime import run_node
@@ -40,6 +41,7 @@ class LocalizerNode(ModelNode):
         self._overlay = self.create_overlay_publisher('localizer/attention')
         self.create_service(Trigger, 'teach_object', self._teach,
                             callback_group=self.inference_group)
+        self.hands_free = HandsFreeTeaching(self, self._teach)
 
     def _teach(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         label = str(self.get_parameter('label').value).strip()
