@@ -22,6 +22,7 @@ import yaml
 
 from pointing_teach.nodes.calibration_node import CalibrationNode
 from pointing_teach.nodes.camera_node import CameraNode
+from pointing_teach.nodes.console_node import ConsoleNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.sim_cell_node import SimCellNode
@@ -34,8 +35,8 @@ def _make(name, context, model, tmp_path, overrides):
               'cli_args': ['--ros-args', '--params-file', str(CONFIG / (name + '.yaml'))]}
     if name in ('localizer', 'finder'):
         return {'localizer': LocalizerNode, 'finder': FinderNode}[name](model=model, **kwargs)
-    return {'camera': CameraNode, 'calibration': CalibrationNode,
-            'sim_cell': SimCellNode}[name](**kwargs)
+    return {'camera': CameraNode, 'calibration': CalibrationNode, 'sim_cell': SimCellNode,
+            'console': ConsoleNode}[name](**kwargs)
 
 
 # Values a test machine cannot use as they are (a real device, the user's home).
@@ -45,6 +46,7 @@ OVERRIDES = {
     'localizer': {'library_dir': 'LIBRARY'},
     'finder': {'library_dir': 'LIBRARY'},
     'calibration': {'calibration_file': 'CALIBRATION'},
+    'console': {'library_dir': 'LIBRARY', 'port': 0},  # 0: the tests may run beside a cell
 }
 
 
@@ -53,7 +55,7 @@ def test_parameter_file_matches_the_node(name, ros_context, tiny_model, tmp_path
     document = yaml.safe_load((CONFIG / (name + '.yaml')).read_text())
     assert list(document) == [name]
     values = document[name]['ros__parameters']
-    overrides = {key: str(tmp_path / value) if value.isupper() else value
+    overrides = {key: str(tmp_path / value) if str(value).isupper() else value
                  for key, value in OVERRIDES[name].items()}
     node = _make(name, ros_context, tiny_model, tmp_path,
                  [Parameter(key, value=value) for key, value in overrides.items()])

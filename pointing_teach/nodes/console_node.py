@@ -271,19 +271,19 @@ class ConsoleNode(Node):
 
     def _request(self, client, request, owner: str, timeout_s: float, outcome):
         """Call ``client`` and wait at most ``timeout_s``; ``outcome(result)`` is the answer."""
+        name = self.resolve_service_name(client.srv_name)
         if not client.wait_for_service(timeout_sec=min(READY_WAIT_S, timeout_s)):
-            return Answer(False, '%s is not available: is the %s node running?'
-                          % (client.srv_name, owner))
+            return Answer(False, '%s is not available: is the %s node running?' % (name, owner))
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _: done.set())
         if not done.wait(timeout_s):
             client.remove_pending_request(future)
             return Answer(False, 'no answer from %s within %.1f s; it may still be working (press '
-                          'STOP if the arm moves)' % (client.srv_name, timeout_s))
+                          'STOP if the arm moves)' % (name, timeout_s))
         result = future.result()
         if result is None:
-            return Answer(False, '%s failed: %s' % (client.srv_name, future.exception()))
+            return Answer(False, '%s failed: %s' % (name, future.exception()))
         return Answer(*outcome(result))
 
     def destroy_node(self) -> None:

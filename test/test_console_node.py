@@ -1,0 +1,144 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The console node over rclpy: its bounded calls, the arm state it reads, hands-free teaching.
+
+The page itself is driven in a real browser in test_console_browser.py; here the node's own
+answers are checked without one.
+"""
+
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
+
+from pointing_teach.library import ObjectLibrary
+from pointing_teach.nodes.console_node import ConsoleNode
+from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.localizer_node import LocalizerNode
+
+
+@pytest.fixture
+def spinning(executor):
+    """Spin ``executor`` in a thread (the console's calls block a worker, as the server's do)."""
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield executor
+
+
+def console(context, tmp_path, **parameters) -> ConsoleNode:
+    overrides = [Parameter('port', value=0), Parameter('library_dir', value=str(tmp_path))]
+    return ConsoleNode(context=context, parameter_overrides=overrides + [
+        Parameter(name, value=value) for name, value in parameters.items()])
+
+
+def test_an_absent_service_is_answered_at_once(ros_context, spinning, tmp_path):
+    node = console(ros_context, tmp_path)
+    spinning.add_node(node)
+    started = time.monotonic()
+    answer = node.act('pick', '')
+    assert not answer.success
+    assert answer.message == '/pick is not available: is the dobot node running?'
+    assert time.monotonic() - started < 3.0
+    teach = node.act('teach', 'cup')
+    assert teach.message == '/localizer/set_parameters is not available: is the localizer node ' \
+                            'running?'
+
+
+def test_a_service_that_does_not_answer_in_time_is_reported(ros_context, spinning, tmp_path):
+    node = console(ros_context, tmp_path, stop_timeout_s=0.3)
+    arm = rclpy.create_node('dobot', context=ros_context)
+
+    def slow_stop(request, response):
+        time.sleep(1.5)
+        response.success, response.message = True, 'stopped late'
+        return response
+    arm.create_service(Trigger, 'dobot/stop', slow_stop, callback_group=ReentrantCallbackGroup())
+    for each in (node, arm):
+        spinning.add_node(each)
+    started = time.monotonic()
+    answer = node.act('stop', '')
+    assert not answer.success and answer.message.startswith(
+        'no answer from /dobot/stop within 0.3 s')
+    assert time.monotonic() - started < 1.4
+
+
+def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning, tmp_path):
+    node = console(ros_context, tmp_path)
+    arm = rclpy.create_node('dobot', context=ros_context)
+    diagnostics = arm.create_publisher(DiagnosticArray, '/diagnostics', 10)
+    pose = arm.create_publisher(PoseStamped, 'dobot/pose', 10)
+    for each in (node, arm):
+        spinning.add_node(each)
+    assert node.state()['arm']['message'].startswith('no /diagnostics from the dobot node')
+    status = DiagnosticStatus(name='dobot: Magician', level=DiagnosticStatus.ERROR,
+                              message='alarm: 0x11 inverse kinematics: target unreachable')
+    status.values = [KeyValue(key='connected', value='True'),
+                     KeyValue(key='activity', value='picking'),
+                     KeyValue(key='alarms', value='0x11 inverse kinematics: target unreachable')]
+    calibration = DiagnosticStatus(name='calibration', level=DiagnosticStatus.OK,
+                                   message='calibrated from chessboard: RMS 0.10 mm')
+
+    def arm_state():
+        return node.state()['arm']
+
+    deadline = time.monotonic() + 10.0
+    x = 0.2
+    while time.monotonic() < deadline and arm_state()['motion'] != 'moving':
+        diagnostics.publish(DiagnosticArray(status=[status, calibration]))
+        msg = PoseStamped()
+        msg.pose.position.x = x
+        pose.publish(msg)
+        x += 0.01  # 10 mm a step: the tool moves
+        time.sleep(0.05)
+    state = node.state()
+    assert state['arm']['connected'] and state['arm']['motion'] == 'moving'
+    assert state['arm']['alarms'] == '0x11 inverse kinematics: target unreachable'
+    assert state['calibration'] == {'calibrated': True,
+                                    'message': 'calibrated from chessboard: RMS 0.10 mm'}
+    time.sleep(0.8)  # the pose stops changing
+    assert node.state()['arm']['motion'] == 'picking'
+
+
+def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
+        ros_context, spinning, tmp_path, tiny_model):
+    library = ObjectLibrary(tmp_path / 'objects')
+    localizer = LocalizerNode(model=tiny_model, context=ros_context, parameter_overrides=[
+        Parameter('library_dir', value=str(library.directory)),
+        Parameter('auto_teach', value=True), Parameter('auto_teach_hold_s', value=0.4),
+        Parameter('auto_teach_period_s', value=0.05),
+        Parameter('auto_teach_min_confidence', value=0.0)])
+    camera = rclpy.create_node('camera', context=ros_context)
+    publisher = camera.create_publisher(Image, 'image_raw', 1)
+    for each in (localizer, camera):
+        spinning.add_node(each)
+    frame = np.random.default_rng(3).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and not library.ids():
+        publisher.publish(array_to_image(frame, 'rgb8'))
+        time.sleep(0.05)
+    assert library.ids() == ['object-1']
+    for _ in range(30):  # the same still scene for 1.5 s more: no second teach
+        publisher.publish(array_to_image(frame, 'rgb8'))
+        time.sleep(0.05)
+    assert library.ids() == ['object-1']
