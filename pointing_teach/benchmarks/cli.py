@@ -27,6 +27,7 @@ SUBCOMMANDS = {
     'model': 'pointing_teach.benchmarks.model',
     'codec': 'pointing_teach.benchmarks.codec',
     'dobot': 'pointing_teach.benchmarks.dobot',
+    'console': 'pointing_teach.benchmarks.console',
 }
 DEFAULT = 'model'
 

@@ -113,8 +113,9 @@ class ConsoleNode(Node):
         self._teaching = 0  # teaches this console has in flight: others are announced
 
         group = ReentrantCallbackGroup()
-        self._action_clients = {name: self.create_client(Trigger, service, callback_group=group)
-                         for name, (service, _, _) in SERVICES.items()}
+        self._action_clients = {
+            name: self.create_client(Trigger, service, callback_group=group)
+            for name, (service, _, _) in SERVICES.items()}
         self._parameter_setters = {
             owner: self.create_client(SetParameters, owner + '/set_parameters',
                                       callback_group=group)

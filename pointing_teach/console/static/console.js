@@ -41,8 +41,11 @@ async function act(action) {
   $('answer').textContent = action + ': …';
   $('answer').className = 'answer';
   const clicked = performance.now();
+  const clickedAt = Date.now();
   const answer = await post('api/action/' + action, { argument });
-  if (action === 'stop') stats.stop.push({ round_trip_ms: performance.now() - clicked, ...answer });
+  if (action === 'stop') {
+    stats.stop.push({ clicked_at_ms: clickedAt, round_trip_ms: performance.now() - clicked, ...answer });
+  }
   $('answer').textContent = action + ': ' + answer.message;
   $('answer').className = 'answer ' + (answer.success ? 'good' : 'bad');
   logLine(action + ': ' + answer.message, answer.success);
