@@ -19,6 +19,8 @@ The page itself is driven in a real browser in test_console_browser.py; here the
 answers are checked without one.
 """
 
+import asyncio
+import contextlib
 import threading
 import time
 
@@ -44,6 +46,26 @@ def spinning(executor):
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
     yield executor
+
+
+@contextlib.contextmanager
+def page_open(node: ConsoleNode):
+    """Keep a page (a WebSocket client) connected to ``node``'s console while inside."""
+    import aiohttp
+
+    leave = threading.Event()
+
+    async def visit():
+        async with aiohttp.ClientSession() as session:
+            async with session.ws_connect('http://127.0.0.1:%d/ws' % node.server.port):
+                await asyncio.get_running_loop().run_in_executor(None, leave.wait, 30.0)
+    visitor = threading.Thread(target=asyncio.run, args=(visit(),))
+    visitor.start()
+    try:
+        yield
+    finally:
+        leave.set()
+        visitor.join()
 
 
 def console(context, tmp_path, **parameters) -> ConsoleNode:
@@ -104,20 +126,21 @@ def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning
 
     deadline = time.monotonic() + 10.0
     x = 0.2
-    while time.monotonic() < deadline and arm_state()['motion'] != 'moving':
-        diagnostics.publish(DiagnosticArray(status=[status, calibration]))
-        msg = PoseStamped()
-        msg.pose.position.x = x
-        pose.publish(msg)
-        x += 0.01  # 10 mm a step: the tool moves
-        time.sleep(0.05)
-    state = node.state()
-    assert state['arm']['connected'] and state['arm']['motion'] == 'moving'
-    assert state['arm']['alarms'] == '0x11 inverse kinematics: target unreachable'
-    assert state['calibration'] == {'calibrated': True,
-                                    'message': 'calibrated from chessboard: RMS 0.10 mm'}
-    time.sleep(0.8)  # the pose stops changing
-    assert node.state()['arm']['motion'] == 'picking'
+    with page_open(node):  # the pose is followed only while a page is open
+        while time.monotonic() < deadline and arm_state()['motion'] != 'moving':
+            diagnostics.publish(DiagnosticArray(status=[status, calibration]))
+            msg = PoseStamped()
+            msg.pose.position.x = x
+            pose.publish(msg)
+            x += 0.01  # 10 mm a step: the tool moves
+            time.sleep(0.05)
+        state = node.state()
+        assert state['arm']['connected'] and state['arm']['motion'] == 'moving'
+        assert state['arm']['alarms'] == '0x11 inverse kinematics: target unreachable'
+        assert state['calibration'] == {'calibrated': True,
+                                        'message': 'calibrated from chessboard: RMS 0.10 mm'}
+        time.sleep(0.8)  # the pose stops changing
+        assert node.state()['arm']['motion'] == 'picking'
 
 
 def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
@@ -142,3 +165,26 @@ def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
         publisher.publish(array_to_image(frame, 'rgb8'))
         time.sleep(0.05)
     assert library.ids() == ['object-1']
+
+
+def test_the_camera_and_pose_are_followed_only_while_a_page_is_open(ros_context, spinning,
+                                                                    tmp_path):
+    node = console(ros_context, tmp_path)
+    watcher = rclpy.create_node('watcher', context=ros_context)
+    for each in (node, watcher):
+        spinning.add_node(each)
+
+    def subscribers_within(count: int, seconds: float = 5.0) -> bool:
+        deadline = time.monotonic() + seconds
+        while not all(watcher.count_subscribers(topic) == count
+                      for topic in ('/image_raw', '/dobot/pose')):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        return True
+
+    time.sleep(0.5)
+    assert subscribers_within(0, 0.0)
+    with page_open(node):
+        assert subscribers_within(1)
+    assert subscribers_within(0)

@@ -97,12 +97,15 @@ class ConsoleServer:
 
     def __init__(self, backend: ConsoleBackend, hub: FrameHub, host: str, port: int,
                  token: str = '', state_period_s: float = 0.5,
-                 log: Callable[[str], None] = print) -> None:
+                 log: Callable[[str], None] = print,
+                 on_pages_changed: Callable[[], None] = lambda: None) -> None:
+        """Prepare the server; ``on_pages_changed()`` is called when a page opens or closes."""
         if not token and not is_loopback(host):
             raise ValueError('the console on %s needs a token: set one or leave it empty to '
                              'get a generated one' % host)
         self.backend, self.hub, self.host, self.port = backend, hub, host, port
         self.token, self.state_period_s, self._log = token, state_period_s, log
+        self._on_pages_changed = on_pages_changed
         self._loop: Optional[asyncio.AbstractEventLoop] = None
         self._thread: Optional[threading.Thread] = None
         self._runner: Optional[web.AppRunner] = None
@@ -126,6 +129,11 @@ class ConsoleServer:
         except concurrent.futures.TimeoutError:
             raise OSError('the console did not start within %.0f s' % START_TIMEOUT_S) from None
         self.hub.listener = self._on_frame
+
+    @property
+    def page_count(self) -> int:
+        """How many pages are open now."""
+        return len(self._pages)
 
     @property
     def url(self) -> str:
@@ -303,6 +311,7 @@ class ConsoleServer:
         page = _Page(ws, self.hub.streams)
         page.events.extend(self._recent)
         self._pages.add(page)
+        self._on_pages_changed()
         page.wake.set()
         feeder = asyncio.create_task(self._feed(page))
         if self._state_text is None:
@@ -320,6 +329,7 @@ class ConsoleServer:
                     page.wake.set()
         finally:
             self._pages.discard(page)
+            self._on_pages_changed()
             feeder.cancel()
         return ws
 

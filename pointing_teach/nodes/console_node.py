@@ -37,6 +37,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 
@@ -120,12 +121,13 @@ class ConsoleNode(Node):
             owner: self.create_client(SetParameters, owner + '/set_parameters',
                                       callback_group=group)
             for owner, _ in ARGUMENT_PARAMETERS.values()}
-        self.create_subscription(Image, 'image_raw', functools.partial(self._on_frame, 'camera'),
-                                 qos_profile_sensor_data)
+        # The camera and the pose only while a page is open: a cell nobody watches costs
+        # the console next to nothing. The server says when pages come and go.
+        self._watching: List[Subscription] = []
+        self._pages_changed = self.create_guard_condition(self._follow_pages)
         for topic, stream in OVERLAYS.items():
             self.create_subscription(Image, topic, functools.partial(self._on_frame, stream), 1)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
-        self.create_subscription(PoseStamped, 'dobot/pose', self._on_pose, 10)
         self.create_subscription(PointStamped, 'taught_object', self._on_taught, 10)
         self.server = self._start_server()
 
@@ -148,7 +150,8 @@ class ConsoleNode(Node):
             server = ConsoleServer(self, self.hub, host, int(self._value('port')),
                                    required_token(host, str(self._value('token'))),
                                    float(self._value('state_period_s')),
-                                   log=self.get_logger().error)
+                                   log=self.get_logger().error,
+                                   on_pages_changed=self._pages_changed.trigger)
             server.start()
         except (OSError, ValueError) as error:
             self.destroy_node()
@@ -159,6 +162,18 @@ class ConsoleNode(Node):
         return server
 
     # -- what the graph tells -------------------------------------------------------------
+
+    def _follow_pages(self) -> None:
+        watched = self.server.page_count > 0
+        if watched and not self._watching:
+            self._watching = [
+                self.create_subscription(Image, 'image_raw', functools.partial(
+                    self._on_frame, 'camera'), qos_profile_sensor_data),
+                self.create_subscription(PoseStamped, 'dobot/pose', self._on_pose, 10)]
+        elif not watched and self._watching:
+            for subscription in self._watching:
+                self.destroy_subscription(subscription)
+            self._watching = []
 
     def _on_frame(self, stream: str, msg: Image) -> None:
         quality = int(self._value('jpeg_quality'))
