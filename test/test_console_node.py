@@ -21,6 +21,7 @@ answers are checked without one.
 
 import asyncio
 import contextlib
+import json
 import threading
 import time
 
@@ -50,19 +51,25 @@ def spinning(executor):
 
 @contextlib.contextmanager
 def page_open(node: ConsoleNode):
-    """Keep a page (a WebSocket client) connected to ``node``'s console while inside."""
+    """Keep a page (a WebSocket client) on ``node``'s console; yield the JSON it receives."""
     import aiohttp
 
-    leave = threading.Event()
+    leave, received = threading.Event(), []
 
     async def visit():
         async with aiohttp.ClientSession() as session:
-            async with session.ws_connect('http://127.0.0.1:%d/ws' % node.server.port):
-                await asyncio.get_running_loop().run_in_executor(None, leave.wait, 30.0)
+            async with session.ws_connect('http://127.0.0.1:%d/ws' % node.server.port) as ws:
+                while not leave.is_set():
+                    try:
+                        message = await ws.receive(timeout=0.1)
+                    except asyncio.TimeoutError:
+                        continue
+                    if message.type == aiohttp.WSMsgType.TEXT:
+                        received.append(json.loads(message.data))
     visitor = threading.Thread(target=asyncio.run, args=(visit(),))
     visitor.start()
     try:
-        yield
+        yield received
     finally:
         leave.set()
         visitor.join()
@@ -146,6 +153,7 @@ def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning
 def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
         ros_context, spinning, tmp_path, tiny_model):
     library = ObjectLibrary(tmp_path / 'objects')
+    page = console(ros_context, library.directory)
     localizer = LocalizerNode(model=tiny_model, context=ros_context, parameter_overrides=[
         Parameter('library_dir', value=str(library.directory)),
         Parameter('auto_teach', value=True), Parameter('auto_teach_hold_s', value=0.4),
@@ -153,18 +161,21 @@ def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
         Parameter('auto_teach_min_confidence', value=0.0)])
     camera = rclpy.create_node('camera', context=ros_context)
     publisher = camera.create_publisher(Image, 'image_raw', 1)
-    for each in (localizer, camera):
+    for each in (localizer, camera, page):
         spinning.add_node(each)
     frame = np.random.default_rng(3).integers(0, 256, (120, 160, 3), dtype=np.uint8)
     deadline = time.monotonic() + 20.0
-    while time.monotonic() < deadline and not library.ids():
-        publisher.publish(array_to_image(frame, 'rgb8'))
-        time.sleep(0.05)
-    assert library.ids() == ['object-1']
-    for _ in range(30):  # the same still scene for 1.5 s more: no second teach
-        publisher.publish(array_to_image(frame, 'rgb8'))
-        time.sleep(0.05)
-    assert library.ids() == ['object-1']
+    with page_open(page) as received:
+        while time.monotonic() < deadline and not library.ids():
+            publisher.publish(array_to_image(frame, 'rgb8'))
+            time.sleep(0.05)
+        assert library.ids() == ['object-1']
+        for _ in range(30):  # the same still scene for 1.5 s more: no second teach
+            publisher.publish(array_to_image(frame, 'rgb8'))
+            time.sleep(0.05)
+        assert library.ids() == ['object-1']
+    events = [message['text'] for message in received if message['type'] == 'event']
+    assert len(events) == 1 and events[0].startswith('object-1 taught, not from this page')
 
 
 def test_the_camera_and_pose_are_followed_only_while_a_page_is_open(ros_context, spinning,

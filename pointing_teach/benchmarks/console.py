@@ -23,8 +23,9 @@
   page; the figure is the time from the click (the page's clock) to the moment the emulator's
   joints stopped moving (polled every millisecond; one clock, one machine).
 - idle CPU: the simulated cell and a separate ``console`` process run with no browser open; the
-  console's CPU time over ``--seconds`` (its rclpy executor, the image subscription, the server)
-  is what it adds to the cell.
+  console's CPU time over ``--seconds`` (its own rclpy executor and DDS participant, the
+  diagnostics it follows, the idle server) bounds what it adds to the cell, where it shares
+  the cell's executor. With no page open it does not subscribe to the camera or the pose.
 """
 
 import argparse
@@ -102,7 +103,7 @@ def measure_stop(cell, playwright, stops: int) -> None:
     """Print the delay from a click on STOP to the emulated arm standing still."""
     from pointing_teach.benchmarks.console_cell import launch_chromium
     browser = launch_chromium(playwright)
-    delays = []
+    delays, answered = [], []
     try:
         page = browser.new_page()
         page.goto(cell.url)
@@ -131,17 +132,19 @@ def measure_stop(cell, playwright, stops: int) -> None:
             time.sleep(0.3)
             done.set()
             poller.join()
-            clicked_ms = page.evaluate('consoleStats.stop[consoleStats.stop.length - 1]'
-                                       '.clicked_at_ms')
+            click = page.evaluate('consoleStats.stop[consoleStats.stop.length - 1]')
+            clicked_ms = click['clicked_at_ms']
             stopped = _stopped_at(samples, clicked_ms / 1000.0)
             if stopped is None:
                 print('a STOP landed while the arm stood still; not counted')
                 continue
             delays.append((stopped - clicked_ms / 1000.0) * 1000.0)
+            answered.append(click['round_trip_ms'])
     finally:
         browser.close()
     print('STOP click to the arm standing still, %d clicks, ms: %s'
           % (len(delays), _percentiles(delays)))
+    print('STOP click to its answer on the page, ms: %s' % _percentiles(answered))
 
 
 def _cpu_seconds(pid: int) -> float:
