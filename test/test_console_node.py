@@ -39,6 +39,7 @@ from pointing_teach.library import ObjectLibrary
 from pointing_teach.nodes.console_node import ConsoleNode
 from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.localizer_node import LocalizerNode
+from pointing_teach.nodes.runtime import StartupError
 
 
 @pytest.fixture
@@ -92,6 +93,16 @@ def test_an_absent_service_is_answered_at_once(ros_context, spinning, tmp_path):
     teach = node.act('teach', 'cup')
     assert teach.message == '/localizer/set_parameters is not available: is the localizer node ' \
                             'running?'
+
+
+def test_a_port_in_use_is_one_line_saying_what_to_do(ros_context, tmp_path):
+    first = console(ros_context, tmp_path)
+    try:
+        with pytest.raises(StartupError, match=r'console: cannot serve on 127.0.0.1:%d: .*'
+                           r'choose another with -p console:port:=' % first.server.port):
+            console(ros_context, tmp_path, port=first.server.port)
+    finally:
+        first.destroy_node()
 
 
 def test_a_service_that_does_not_answer_in_time_is_reported(ros_context, spinning, tmp_path):

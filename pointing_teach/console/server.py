@@ -114,7 +114,7 @@ class ConsoleServer:
         self._recent: collections.deque = collections.deque(maxlen=RECENT_EVENTS)
         self._actions = concurrent.futures.ThreadPoolExecutor(4, 'console-action')
         self._stopper = concurrent.futures.ThreadPoolExecutor(1, 'console-stop')
-        self._stopped = asyncio.Event()
+        self._stopped: Optional[asyncio.Event] = None  # made in the server's loop
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -146,7 +146,7 @@ class ConsoleServer:
         """Close every page and the server; wait up to ``timeout_s``."""
         self.hub.listener = None
         loop = self._loop
-        if loop is not None and loop.is_running():
+        if loop is not None and loop.is_running() and self._stopped is not None:
             loop.call_soon_threadsafe(self._stopped.set)
         if self._thread is not None:
             self._thread.join(timeout_s)
@@ -255,7 +255,7 @@ class ConsoleServer:
         object_id = request.match_info['object_id']
         try:
             png = await asyncio.get_running_loop().run_in_executor(
-                self._actions, self.backend.library.exemplar_png, object_id)
+                None, self.backend.library.exemplar_png, object_id)
         except ValueError as error:
             raise web.HTTPNotFound(text=str(error))
         return web.Response(body=png, content_type='image/png',
@@ -296,8 +296,7 @@ class ConsoleServer:
         call = {'rename': lambda: library.rename(object_id, arguments.get('new_id', '')),
                 'forget': lambda: library.forget(object_id)}[operation]
         try:
-            answer = Answer(True, await asyncio.get_running_loop().run_in_executor(
-                self._actions, call))
+            answer = Answer(True, await asyncio.get_running_loop().run_in_executor(None, call))
         except ValueError as error:
             answer = Answer(False, str(error))
         await self._refresh_state()
