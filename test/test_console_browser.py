@@ -20,7 +20,6 @@ One cell and one browser serve every test here, to keep the suite's time modest.
 """
 
 import json
-import os
 
 import pytest
 
@@ -54,8 +53,6 @@ def page(browser, cell):
     page = browser.new_page(viewport={'width': 1280, 'height': 900})
     page.goto(cell.url)
     yield page
-    if os.environ.get('CONSOLE_SCREENSHOT'):  # how docs/console.png is made
-        page.screenshot(path=os.environ['CONSOLE_SCREENSHOT'])
     page.close()
 
 
