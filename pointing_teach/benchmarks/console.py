@@ -73,12 +73,13 @@ def measure_frames(cell, playwright, seconds: float) -> None:
             page.goto(cell.url)
             page.wait_for_function('consoleStats.streams.camera.shown > 5', timeout=30000)
         before = [page.evaluate('consoleStats.streams.camera.shown') for page in pages]
-        first = len(cell.camera_stamps)
+        first = len(cell.camera_delays_ms)
         started = time.monotonic()
         time.sleep(seconds)
         elapsed = time.monotonic() - started
-        published = len(cell.camera_stamps) - first
-        print('camera published %.1f frames/s over %.0f s' % (published / elapsed, elapsed))
+        delays = cell.camera_delays_ms[first:]
+        print('camera published %.1f frames/s over %.0f s; stamp to arrival at a ROS node, ms: %s'
+              % (len(delays) / elapsed, elapsed, _percentiles(delays)))
         for index, (page, shown_before) in enumerate(zip(pages, before), 1):
             shown = page.evaluate('consoleStats.streams.camera.shown') - shown_before
             latencies = page.evaluate(

@@ -64,7 +64,7 @@ class ConsoleCell:
         self.nodes = {node.get_name(): node for node in build_cell(
             overrides=overrides, console=True, context=self.context)}
         self.client = rclpy.create_node('console_driver', context=self.context)
-        self.camera_stamps: List[float] = []
+        self.camera_delays_ms: List[float] = []  # stamp to arrival here, one per frame
         self.client.create_subscription(Image, 'image_raw', self._count_frame,
                                         qos_profile_sensor_data)
         self._position = self.client.create_publisher(PointStamped, 'object_position', 10)
@@ -85,7 +85,8 @@ class ConsoleCell:
         return self.nodes['sim_cell'].emulator
 
     def _count_frame(self, msg: Image) -> None:
-        self.camera_stamps.append(time.monotonic())
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.camera_delays_ms.append((time.time() - stamp) * 1000.0)
 
     def call(self, name: str, data: Optional[bool] = None):
         """Call a Trigger (or, with ``data``, SetBool) service of the cell; return the answer."""
