@@ -29,7 +29,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 # The executables of the architecture's contract table.
 ARCHITECTURE_EXECUTABLES = {
     'camera', 'localizer', 'finder', 'calibration', 'dobot', 'dobot_emulator', 'sim_cell',
-    'cell', 'demo', 'train', 'evaluate', 'benchmark'}
+    'console', 'cell', 'demo', 'train', 'evaluate', 'benchmark'}
 
 
 @pytest.fixture(scope='module')
@@ -73,6 +73,9 @@ def test_install_layout_is_what_ros_expects(sourced):
     assert (sourced / 'share/ament_index/resource_index/packages/pointing_teach').is_file()
     for config in (ROOT / 'config').glob('*.yaml'):
         assert (share / 'config' / config.name).is_file()
+    site = pathlib.Path(sysconfig.get_path('purelib', vars={'base': str(sourced)}))
+    for page in ('index.html', 'console.js', 'console.css'):  # what the console serves
+        assert (site / 'pointing_teach' / 'console' / 'static' / page).is_file(), page
     scripts = _console_scripts(sourced)
     assert scripts == ARCHITECTURE_EXECUTABLES
     for name in scripts:

@@ -22,6 +22,7 @@ One cell and one browser serve every test here, to keep the suite's time modest.
 import json
 
 import pytest
+from rclpy.parameter import Parameter
 
 from pointing_teach.benchmarks.console_cell import ConsoleCell, launch_chromium
 
@@ -143,6 +144,16 @@ def test_calibrate_teach_find_pick_stop_rename_forget(page, cell):
     assert not cell.emulator.busy
     log = page.inner_text('#log')
     assert 'stop: stopped; the queue is cleared' in log
+
+    # "Not here": a threshold no score reaches makes the finder refuse what it sees.
+    finder = cell.nodes['finder']
+    finder.set_parameters([Parameter('confidence_threshold', value=1.0)])
+    try:
+        assert 'target: not in the latest image' in answer_of(page, 'find')
+        assert page.inner_text('#verdict') == 'NOT HERE'
+    finally:
+        finder.set_parameters([Parameter('confidence_threshold', value=float(
+            finder.model.threshold))])
 
     page.fill('.card[data-id=target] input', 'renamed')
     page.click('.card[data-id=target] button:text("Rename")')
