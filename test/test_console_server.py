@@ -233,7 +233,9 @@ def test_a_page_that_does_not_keep_up_gets_the_newest_frame_not_a_backlog(serve)
                     message = await ws.receive()
                     if message.type == aiohttp.WSMsgType.BINARY:
                         frames.append(message.data)
-                await asyncio.sleep(0.3)  # no ack: nothing more may come
+                for index in range(201, 251):  # the camera goes on; the page has not acked
+                    hub.put('camera', 1000.0 + index, frame(index))
+                    await asyncio.sleep(0.005)
                 late = []
                 while True:
                     try:
