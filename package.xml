@@ -29,6 +29,7 @@
   <!-- The synthetic scenes draw Noto Color Emoji, which has no rosdep key: fonts-noto
        recommends fonts-noto-color-emoji; without recommends, install it by hand (README). -->
   <exec_depend>fonts-noto</exec_depend>
+  <exec_depend>python3-aiohttp</exec_depend>
 
   <test_depend>python3-flake8</test_depend>
   <test_depend>python3-flake8-quotes</test_depend>

@@ -10,3 +10,8 @@ localizer:
     require_hand: true       # refuse to teach when the weights' hand test sees no pointing hand
     library_object: ''       # the object library/forget and library/rename act on
     library_new_id: ''       # the id library/rename gives it
+    auto_teach: false        # hands-free: teach when the hand holds still over an object
+    auto_teach_hold_s: 2.0
+    auto_teach_radius_px: 12.0     # how far the pointed-at spot may wander while still
+    auto_teach_min_confidence: 0.3 # below it no hand counts as pointing (the hand left)
+    auto_teach_period_s: 0.5       # how often the hand is looked for while auto_teach is on

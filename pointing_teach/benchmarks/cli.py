@@ -28,6 +28,7 @@ SUBCOMMANDS = {
     'codec': 'pointing_teach.benchmarks.codec',
     'dobot': 'pointing_teach.benchmarks.dobot',
     'library': 'pointing_teach.benchmarks.library',
+    'console': 'pointing_teach.benchmarks.console',
 }
 DEFAULT = 'model'
 

@@ -36,6 +36,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
+from pointing_teach.nodes.hands_free import HandsFreeTeaching
 from pointing_teach.nodes.latest_image import NoImage
 from pointing_teach.nodes.model_node import ModelNode
 from pointing_teach.nodes.runtime import run_node
@@ -69,6 +70,7 @@ class LocalizerNode(ModelNode):
             self.get_logger().warning('these weights have no hand threshold: teach does not '
                                       'check that a hand points (python -m '
                                       'pointing_teach.vision.hand --write adds one)')
+        self.hands_free = HandsFreeTeaching(self, self._teach)
 
     def _teach(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         label = str(self.get_parameter('label').value).strip()
