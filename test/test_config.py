@@ -46,7 +46,7 @@ OVERRIDES = {
     'localizer': {'library_dir': 'LIBRARY'},
     'finder': {'library_dir': 'LIBRARY'},
     'calibration': {'calibration_file': 'CALIBRATION'},
-    'console': {'library_dir': 'LIBRARY', 'port': 0},  # 0: the tests may run beside a cell
+    'console': {'port': 0},  # 0: the tests may run beside a cell
 }
 
 

@@ -76,14 +76,32 @@ def page_open(node: ConsoleNode):
         visitor.join()
 
 
-def console(context, tmp_path, **parameters) -> ConsoleNode:
-    overrides = [Parameter('port', value=0), Parameter('library_dir', value=str(tmp_path))]
-    return ConsoleNode(context=context, parameter_overrides=overrides + [
+def console(context, **parameters) -> ConsoleNode:
+    return ConsoleNode(context=context, parameter_overrides=[Parameter('port', value=0)] + [
         Parameter(name, value=value) for name, value in parameters.items()])
 
 
-def test_an_absent_service_is_answered_at_once(ros_context, spinning, tmp_path):
-    node = console(ros_context, tmp_path)
+def localizer_of(context, library: ObjectLibrary, model, **parameters) -> LocalizerNode:
+    return LocalizerNode(model=model, context=context, parameter_overrides=[
+        Parameter('library_dir', value=str(library.directory))] + [
+        Parameter(name, value=value) for name, value in parameters.items()])
+
+
+def seed(library: ObjectLibrary, model, object_id: str) -> None:
+    """Store an object as the localizer would have (the console test needs no camera)."""
+    exemplar = np.zeros((8, 8, 3), np.uint8)
+    exemplar[:, :, 0] = 255
+    library.save(np.ones(model.feature_dim, np.float32), model.weights_sha256, exemplar,
+                 (4.0, 4.0), object_id=object_id)
+
+
+def received_library(received) -> list:
+    states = [message for message in received if message['type'] == 'state']
+    return [entry['id'] for entry in states[-1]['library']] if states else []
+
+
+def test_an_absent_service_is_answered_at_once(ros_context, spinning):
+    node = console(ros_context)
     spinning.add_node(node)
     started = time.monotonic()
     answer = node.act('pick', '')
@@ -95,18 +113,18 @@ def test_an_absent_service_is_answered_at_once(ros_context, spinning, tmp_path):
                             'running?'
 
 
-def test_a_port_in_use_is_one_line_saying_what_to_do(ros_context, tmp_path):
-    first = console(ros_context, tmp_path)
+def test_a_port_in_use_is_one_line_saying_what_to_do(ros_context):
+    first = console(ros_context)
     try:
         with pytest.raises(StartupError, match=r'console: cannot serve on 127.0.0.1:%d: .*'
                            r'choose another with -p console:port:=' % first.server.port):
-            console(ros_context, tmp_path, port=first.server.port)
+            console(ros_context, port=first.server.port)
     finally:
         first.destroy_node()
 
 
-def test_a_service_that_does_not_answer_in_time_is_reported(ros_context, spinning, tmp_path):
-    node = console(ros_context, tmp_path, stop_timeout_s=0.3)
+def test_a_service_that_does_not_answer_in_time_is_reported(ros_context, spinning):
+    node = console(ros_context, stop_timeout_s=0.3)
     arm = rclpy.create_node('dobot', context=ros_context)
 
     def slow_stop(request, response):
@@ -123,8 +141,8 @@ def test_a_service_that_does_not_answer_in_time_is_reported(ros_context, spinnin
     assert time.monotonic() - started < 1.4
 
 
-def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning, tmp_path):
-    node = console(ros_context, tmp_path)
+def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning):
+    node = console(ros_context)
     arm = rclpy.create_node('dobot', context=ros_context)
     diagnostics = arm.create_publisher(DiagnosticArray, '/diagnostics', 10)
     pose = arm.create_publisher(PoseStamped, 'dobot/pose', 10)
@@ -164,12 +182,10 @@ def test_the_arm_state_comes_from_diagnostics_and_the_pose(ros_context, spinning
 def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
         ros_context, spinning, tmp_path, tiny_model):
     library = ObjectLibrary(tmp_path / 'objects')
-    page = console(ros_context, library.directory)
-    localizer = LocalizerNode(model=tiny_model, context=ros_context, parameter_overrides=[
-        Parameter('library_dir', value=str(library.directory)),
-        Parameter('auto_teach', value=True), Parameter('auto_teach_hold_s', value=0.4),
-        Parameter('auto_teach_period_s', value=0.05),
-        Parameter('auto_teach_min_confidence', value=0.0)])
+    page = console(ros_context)
+    localizer = localizer_of(ros_context, library, tiny_model, auto_teach=True,
+                             auto_teach_hold_s=0.4, auto_teach_period_s=0.05,
+                             auto_teach_min_confidence=0.0)
     camera = rclpy.create_node('camera', context=ros_context)
     publisher = camera.create_publisher(Image, 'image_raw', 1)
     for each in (localizer, camera, page):
@@ -189,9 +205,8 @@ def test_hands_free_teaching_teaches_once_while_the_hand_holds_still(
     assert len(events) == 1 and events[0].startswith('object-1 taught, not from this page')
 
 
-def test_the_camera_and_pose_are_followed_only_while_a_page_is_open(ros_context, spinning,
-                                                                    tmp_path):
-    node = console(ros_context, tmp_path)
+def test_the_camera_and_pose_are_followed_only_while_a_page_is_open(ros_context, spinning):
+    node = console(ros_context)
     watcher = rclpy.create_node('watcher', context=ros_context)
     for each in (node, watcher):
         spinning.add_node(each)
@@ -210,3 +225,79 @@ def test_the_camera_and_pose_are_followed_only_while_a_page_is_open(ros_context,
     with page_open(node):
         assert subscribers_within(1)
     assert subscribers_within(0)
+
+
+def test_the_library_is_listed_renamed_and_forgotten_through_the_localizer(
+        ros_context, spinning, tmp_path, tiny_model):
+    library = ObjectLibrary(tmp_path / 'objects')
+    seed(library, tiny_model, 'cup')
+    node = console(ros_context)
+    spinning.add_node(node)
+    spinning.add_node(localizer_of(ros_context, library, tiny_model))
+    node.library.refresh()
+    assert node.state()['library_problems'] == []
+    [cup] = node.state()['library']
+    assert cup['id'] == 'cup'
+    exemplar = library.directory / library.listing().objects[0].exemplar
+    assert node.library.exemplar_png('cup') == exemplar.read_bytes()
+
+    assert node.library.rename('cup', 'mug') == 'mug: renamed from cup'
+    [mug] = node.state()['library']  # listed anew with the answer
+    assert mug == {'id': 'mug', 'label': 'mug', 'taught_at': cup['taught_at']}
+    assert library.ids() == ['mug']
+    assert node.library.exemplar_png('mug').startswith(b'\x89PNG')
+    with pytest.raises(ValueError, match="object id '../x' is not allowed"):
+        node.library.rename('mug', '../x')
+    with pytest.raises(ValueError, match="no taught object 'cup'"):
+        node.library.forget('cup')
+    assert node.library.forget('mug') == 'mug: forgotten'
+    assert node.state()['library'] == [] and library.ids() == []
+
+
+def test_without_a_localizer_the_library_says_so_in_one_line(ros_context, spinning):
+    node = console(ros_context)
+    spinning.add_node(node)
+    started = time.monotonic()
+    node.library.refresh()
+    assert node.state()['library'] == []
+    assert node.state()['library_problems'] == [
+        '/library/list is not available: is the localizer node running?']
+    with pytest.raises(ValueError) as refused:
+        node.library.forget('cup')
+    assert str(refused.value) == ('/localizer/set_parameters is not available: is the localizer '
+                                  'node running?')
+    assert time.monotonic() - started < 5.0
+
+
+def test_the_page_is_shown_the_last_listing_without_waiting_for_the_localizer(
+        ros_context, spinning, tmp_path, tiny_model):
+    library = ObjectLibrary(tmp_path / 'objects')
+    seed(library, tiny_model, 'cup')
+    node = console(ros_context, library_period_s=0.3)
+    localizer = localizer_of(ros_context, library, tiny_model)
+    for each in (node, localizer):
+        spinning.add_node(each)
+
+    def shown(received, ids, seconds=10.0) -> bool:
+        deadline = time.monotonic() + seconds
+        while received_library(received) != ids and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return received_library(received) == ids
+
+    with page_open(node) as received:
+        assert shown(received, ['cup'])  # listed when the page opened
+        seed(library, tiny_model, 'bowl')  # a change the console did not make
+        assert shown(received, ['cup', 'bowl'])  # listed again within library_period_s
+        # The localizer busy (as a teach holds its library services): the page state is the
+        # last listing, at once, while the console's own listing waits.
+        hold = threading.Event()
+
+        def busy():
+            timer.cancel()
+            hold.wait(5.0)
+        timer = localizer.create_timer(0.01, busy, callback_group=localizer.inference_group)
+        time.sleep(0.7)  # a periodic listing is on its way
+        started = time.monotonic()
+        assert [entry['id'] for entry in node.state()['library']] == ['cup', 'bowl']
+        assert time.monotonic() - started < 0.5
+        hold.set()

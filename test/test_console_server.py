@@ -17,28 +17,60 @@
 
 import asyncio
 import json
+import os
 import threading
 import time
 
 import aiohttp
-import numpy as np
 import pytest
 
 from pointing_teach.console.backend import Answer
 from pointing_teach.console.frames import FrameHub
-from pointing_teach.console.library_view import LocalLibrary
+from pointing_teach.console.library_view import PNG_SIGNATURE, ServedLibrary
 from pointing_teach.console.server import (ConsoleServer, FRAME_HEADER, required_token,
                                            TOKEN_HEADER)
-from pointing_teach.library import ObjectLibrary
 
 TOKEN = 'right-token'
-SHA = 'ab' * 32
+CUP_PNG = PNG_SIGNATURE + b'the crop of the cup'
+
+
+class Localizer:
+    """The localizer's library services as the console node calls them, over a folder.
+
+    It answers ``library/list`` with the objects it was given (their exemplar paths as they are,
+    good or bad), renames and forgets in memory, and records every call.
+    """
+
+    def __init__(self, directory, exemplars) -> None:
+        self.directory = directory
+        self.objects = {object_id: {'id': object_id, 'label': object_id, 'exemplar': str(path),
+                                    'taught_at': '2026-01-0%dT10:00:00+00:00' % day}
+                        for day, (object_id, path) in enumerate(exemplars.items(), 1)}
+        self.calls = []
+        self.list_answer = None  # when set, library/list answers this
+
+    def __call__(self, service: str, parameters: dict) -> Answer:
+        self.calls.append((service, parameters))
+        if service == 'library/list' and self.list_answer is not None:
+            return self.list_answer
+        if service == 'library/list':
+            return Answer(True, json.dumps({'library': str(self.directory), 'problems': [],
+                                            'objects': list(self.objects.values())}))
+        object_id = parameters['library_object']
+        if object_id not in self.objects:
+            return Answer(False, 'no taught object %r' % object_id)
+        entry = self.objects.pop(object_id)
+        if service == 'library/forget':
+            return Answer(True, '%s: forgotten' % object_id)
+        new_id = parameters['library_new_id']
+        self.objects[new_id] = dict(entry, id=new_id, label=new_id)
+        return Answer(True, '%s: renamed from %s' % (new_id, object_id))
 
 
 class Cell:
     """A backend standing in for the console node: it records what the page asked."""
 
-    def __init__(self, library: LocalLibrary) -> None:
+    def __init__(self, library: ServedLibrary) -> None:
         self.library = library
         self.calls = []
         self.release = threading.Event()
@@ -55,12 +87,28 @@ class Cell:
 
 
 @pytest.fixture
-def library(tmp_path):
-    objects = ObjectLibrary(tmp_path / 'objects')
-    exemplar = np.zeros((8, 8, 3), np.uint8)
-    exemplar[:, :, 0] = 255  # red, so a colour swap would show
-    objects.save(np.ones(4, np.float32), SHA, exemplar, (4.0, 4.0), object_id='cup')
-    return LocalLibrary(objects)
+def localizer(tmp_path):
+    """A library folder with one good exemplar, and listed paths that must never be served."""
+    directory = tmp_path / 'objects'
+    directory.mkdir()
+    (directory / 'cup.0123456789ab.png').write_bytes(CUP_PNG)
+    secret = tmp_path / 'secret.png'  # a PNG, but outside the library
+    secret.write_bytes(PNG_SIGNATURE + b'not for the page')
+    os.symlink(secret, directory / 'link.png')
+    (directory / 'notes.png').write_text('text, not a PNG')
+    os.mkfifo(directory / 'pipe.png')  # a read of it would never end
+    return Localizer(directory, {
+        'cup': directory / 'cup.0123456789ab.png', 'outside': secret,
+        'climbing': directory / '..' / 'secret.png', 'linked': directory / 'link.png',
+        'relative': 'objects/cup.0123456789ab.png', 'missing': directory / 'gone.png',
+        'text': directory / 'notes.png', 'directory': directory, 'pipe': directory / 'pipe.png'})
+
+
+@pytest.fixture
+def library(localizer):
+    library = ServedLibrary(localizer)
+    library.refresh()
+    return library
 
 
 @pytest.fixture
@@ -162,35 +210,66 @@ def test_another_address_never_runs_without_a_token():
         ConsoleServer(None, FrameHub(), '0.0.0.0', 0, '')
 
 
-def test_only_the_static_folder_and_exemplars_are_served(serve):
+def test_only_the_static_folder_and_listed_exemplars_in_the_library_are_served(serve):
     server, _, _ = serve(token='')
     url = base(server)
     for path in ('/static/../../library.py', '/static/%2e%2e/server.py', '/static/..%2fserver.py',
                  '/exemplar/..%2Fcup', '/exemplar/nothing', '/library.py', '/../setup.py'):
         status, _ = run(fetch('GET', url + path))
         assert status in (403, 404), path
-    status, png = run(fetch('GET', url + '/exemplar/cup'))
-    assert status == 200 and png.startswith(b'\x89PNG')
-    import cv2
-    decoded = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
-    assert decoded[0, 0].tolist() == [0, 0, 255]  # BGR of red: the crop's colours kept
+    assert run(fetch('GET', url + '/exemplar/cup')) == (200, CUP_PNG)
+    for object_id in ('outside', 'climbing', 'linked', 'relative', 'missing', 'text',
+                      'directory', 'pipe'):
+        status, body = run(fetch('GET', url + '/exemplar/' + object_id))
+        assert status == 404 and b'not for the page' not in body, object_id
 
 
-def test_rename_and_forget_change_the_library(serve, library):
+def test_rename_and_forget_go_to_the_localizer_and_the_page_sees_its_listing(
+        serve, library, localizer):
     server, _, _ = serve(token='')
     url = base(server)
+    localizer.calls.clear()
     status, body = run(fetch('POST', url + '/api/library/rename',
-                             json={'id': 'cup', 'new_id': 'mug'}))
-    assert json.loads(body) == {'success': True, 'message': 'cup: renamed to mug'}
-    assert [entry['id'] for entry in library.listing()[0]] == ['mug']
+                             json={'id': 'cup', 'new_id': ' mug '}))
+    assert json.loads(body) == {'success': True, 'message': 'mug: renamed from cup'}
+    assert localizer.calls == [
+        ('library/rename', {'library_object': 'cup', 'library_new_id': 'mug'}),
+        ('library/list', {})]
+    entries = {entry['id']: entry for entry in library.listing()[0]}
+    assert 'cup' not in entries and entries['mug']['taught_at'] == '2026-01-01T10:00:00+00:00'
+    assert run(fetch('GET', url + '/exemplar/mug')) == (200, CUP_PNG)
+    assert run(fetch('GET', url + '/exemplar/cup'))[0] == 404
+
+    localizer.calls.clear()
     body = json.loads(run(fetch('POST', url + '/api/library/rename',
-                                json={'id': 'mug', 'new_id': '../x'}))[1])
-    assert not body['success'] and 'not allowed' in body['message']
+                                json={'id': 'mug', 'new_id': '  '}))[1])
+    assert body == {'success': False, 'message': 'type the new id of mug first'}
+    assert localizer.calls == []
     body = json.loads(run(fetch('POST', url + '/api/library/forget', json={'id': 'cup'}))[1])
-    assert not body['success'] and 'no taught object' in body['message']
+    assert body == {'success': False, 'message': "no taught object 'cup'"}
     body = json.loads(run(fetch('POST', url + '/api/library/forget', json={'id': 'mug'}))[1])
     assert body == {'success': True, 'message': 'mug: forgotten'}
-    assert library.listing() == ([], [])
+    assert 'mug' not in [entry['id'] for entry in library.listing()[0]]
+
+
+@pytest.mark.parametrize('answer, problem', [
+    (Answer(False, '/library/list is not available: is the localizer node running?'),
+     '/library/list is not available: is the localizer node running?'),
+    (Answer(True, 'cup: taught at pixel (1.0, 2.0)'),
+     'library/list did not answer with a library listing (JSONDecodeError: '),
+    (Answer(True, '{"objects": [{"id": "cup"}]}'),
+     "library/list did not answer with a library listing (KeyError: 'label'): are the "
+     'localizer and the console of the same version?')])
+def test_a_listing_that_cannot_be_had_is_one_line_and_no_objects(answer, problem, localizer):
+    library = ServedLibrary(localizer)
+    library.refresh()
+    assert library.listing()[0]
+    localizer.list_answer = answer
+    library.refresh()
+    entries, problems = library.listing()
+    assert entries == [] and len(problems) == 1 and problems[0].startswith(problem)
+    with pytest.raises(ValueError, match='no object'):
+        library.exemplar_png('cup')
 
 
 def test_stop_is_answered_while_a_pick_holds_every_other_worker(serve):

@@ -60,7 +60,7 @@ class ConsoleCell:
             Parameter('seed', value=seed), Parameter('fps', value=fps),
             Parameter('emulator_time_scale', value=time_scale),
             Parameter('emulator_link', value=os.path.join(state_dir, 'sim_magician'))]
-        overrides['console'] += [Parameter('port', value=0), Parameter('token', value=token)]
+        overrides['console'] = [Parameter('port', value=0), Parameter('token', value=token)]
         self.nodes = {node.get_name(): node for node in build_cell(
             overrides=overrides, console=True, context=self.context)}
         self.client = rclpy.create_node('console_driver', context=self.context)

@@ -28,10 +28,13 @@ class Answer(NamedTuple):
 
 
 class LibraryView(Protocol):
-    """What the console needs of a library; every method raises ValueError with a message."""
+    """What the console needs of a library; the methods but listing raise ValueError saying why."""
 
     def listing(self) -> Tuple[List[Dict[str, str]], List[str]]:
-        """Return ``{id, label, taught_at}`` of each readable object and why others are not."""
+        """Return ``{id, label, taught_at}`` of each readable object and why others are not.
+
+        It answers at once (the server calls it for every state it pushes).
+        """
 
     def exemplar_png(self, object_id: str) -> bytes:
         """Return the exemplar crop of ``object_id`` as PNG bytes."""

@@ -13,70 +13,144 @@
 # limitations under the License.
 
 
-"""The console's view of the object library: list, exemplar PNG, rename, forget.
+"""The console's view of the object library, through the localizer's library services.
 
-One small adapter (a :class:`~pointing_teach.console.backend.LibraryView`), so the console can
-move to the localizer's library services without touching the server: :class:`LocalLibrary`
-works on the library directory directly through :class:`~pointing_teach.library.ObjectLibrary`.
+The localizer is the library's one writer: the console lists it with ``library/list`` and
+changes it with ``library/rename`` and ``library/forget`` (see
+``pointing_teach.nodes.localizer_node``), never by touching the files. :class:`ServedLibrary`
+keeps the last listing, so the page's state never waits on the localizer; whoever owns it
+refreshes it after every change and now and then. An exemplar crop is read only from a path
+the last listing gave and only when, symlinks resolved, it lies inside the library directory
+that listing reported: nothing a node of the graph answers makes the console serve another file.
 """
 
-from typing import Dict, List, Tuple
+import json
+import os
+import pathlib
+import stat
+import threading
+from typing import Callable, Dict, List, NamedTuple, Tuple
 
-import cv2
+from pointing_teach.console.backend import Answer
 
-from pointing_teach.library import LibraryError, ObjectLibrary, validate_id
+LIST, RENAME, FORGET = 'library/list', 'library/rename', 'library/forget'
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+MAX_EXEMPLAR_BYTES = 1 << 20  # a stored crop is a few kB
+
+# call(service, parameters): set the localizer's parameters (name -> value), then call its
+# Trigger service; bounded in time, a failure answered in one line.
+LibraryCall = Callable[[str, Dict[str, str]], Answer]
 
 
-class LocalLibrary:
-    """A :class:`LibraryView` over a library directory on this computer."""
+class Listing(NamedTuple):
+    """A library listing as the console keeps it."""
 
-    def __init__(self, library: ObjectLibrary) -> None:
-        self.library = library
+    entries: List[Dict[str, str]]   # {id, label, taught_at}, oldest first
+    problems: List[str]             # why a record, or the whole listing, cannot be shown
+    directory: str                  # the library directory the localizer reported
+    exemplars: Dict[str, str]       # id -> the exemplar path the localizer reported
+
+
+def parse_listing(message: str) -> Listing:
+    """Return the listing in a ``library/list`` answer; ValueError when it is not one."""
+    try:
+        document = json.loads(message)
+        objects = document['objects']
+        return Listing(
+            [{'id': str(item['id']), 'label': str(item['label']),
+              'taught_at': str(item['taught_at'])} for item in objects],
+            [str(problem['reason']) for problem in document['problems']],
+            str(document['library']),
+            {str(item['id']): str(item['exemplar']) for item in objects})
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError('library/list did not answer with a library listing (%s: %s): are the '
+                         'localizer and the console of the same version?'
+                         % (type(error).__name__, error)) from None
+
+
+def read_exemplar(directory: str, path: str) -> bytes:
+    """Return the PNG at ``path`` if, symlinks resolved, it is a file inside ``directory``.
+
+    Raises ValueError otherwise (also for a relative path, a missing file or one that is not a
+    PNG).
+    """
+    root, candidate = pathlib.Path(directory), pathlib.Path(path)
+    if not (root.is_absolute() and candidate.is_absolute()):
+        raise ValueError('the library listing gave a relative path')
+    try:
+        root, candidate = root.resolve(strict=True), candidate.resolve(strict=True)
+        if candidate == root or not candidate.is_relative_to(root):
+            raise ValueError('%s is outside the library directory %s' % (path, directory))
+        # NOFOLLOW: a symlink put in place of the checked file since is not followed;
+        # NONBLOCK: a FIFO does not hold the open until someone writes to it.
+        descriptor = os.open(candidate, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        with os.fdopen(descriptor, 'rb') as file:
+            if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+                raise ValueError('the exemplar %s is not a file' % path)
+            png = file.read(MAX_EXEMPLAR_BYTES + 1)
+    except (OSError, RuntimeError) as error:  # RuntimeError: a symlink loop
+        raise ValueError('the exemplar %s cannot be read: %s' % (
+            path, getattr(error, 'strerror', None) or error)) from None
+    if not png.startswith(PNG_SIGNATURE) or len(png) > MAX_EXEMPLAR_BYTES:
+        raise ValueError('the exemplar %s is not a PNG crop' % path)
+    return png
+
+
+class ServedLibrary:
+    """A :class:`~pointing_teach.console.backend.LibraryView` over the localizer's services.
+
+    :meth:`listing` answers from the last listing at once; :meth:`refresh`, :meth:`rename` and
+    :meth:`forget` call the localizer and block, each call bounded by ``call``. The console's
+    calls take turns, so that a listing is never older than a change made before it was asked
+    for, and two changes never mix their parameters.
+    """
+
+    def __init__(self, call: LibraryCall) -> None:
+        self._call = call
+        self._turn = threading.Lock()
+        self._listing = Listing([], [], '', {})
 
     def listing(self) -> Tuple[List[Dict[str, str]], List[str]]:
-        """Return ``{id, label, taught_at}`` of the readable objects and the others' problems."""
-        listing = self.library.listing()
-        return ([{'id': item.id, 'label': item.label, 'taught_at': item.taught_at}
-                 for item in listing.objects], [reason for _, reason in listing.problems])
+        """Return the last listing's ``{id, label, taught_at}`` entries and its problems."""
+        listing = self._listing
+        return listing.entries, listing.problems
+
+    def refresh(self) -> None:
+        """Ask the localizer for the listing and keep it (or the one line saying why not)."""
+        with self._turn:
+            self._refresh()
+
+    def _refresh(self) -> None:
+        answer = self._call(LIST, {})
+        try:
+            if not answer.success:
+                raise ValueError(answer.message)
+            self._listing = parse_listing(answer.message)
+        except ValueError as error:
+            self._listing = Listing([], [str(error)], '', {})
 
     def exemplar_png(self, object_id: str) -> bytes:
-        """Return the exemplar crop of ``object_id`` as PNG bytes (re-encoded from the file)."""
-        taught = self._load(object_id)
-        image = taught.exemplar
-        ok, png = cv2.imencode('.png', image[:, :, ::-1] if image.ndim == 3 else image)
-        if not ok:
-            raise ValueError('the exemplar of %s cannot be encoded' % object_id)
-        return png.tobytes()
+        """Return the exemplar crop of ``object_id`` (of the last listing) as PNG bytes."""
+        listing = self._listing
+        if object_id not in listing.exemplars:
+            raise ValueError('no object %r in the library listing' % object_id)
+        return read_exemplar(listing.directory, listing.exemplars[object_id])
 
     def rename(self, object_id: str, new_id: str) -> str:
-        """Store ``object_id`` again as ``new_id`` and delete the old record.
-
-        The record is saved anew, so its ``taught_at`` becomes now: the renamed object is the
-        most recently taught one (what the finder finds when no object is chosen).
-        """
-        new_id = validate_id(new_id.strip())
-        if new_id in self.library.ids():
-            raise ValueError('there is already an object %r: forget it first or choose another '
-                             'id' % new_id)
-        taught = self._load(object_id)
-        try:
-            self.library.save(taught.feature, taught.weights_sha256, taught.exemplar,
-                              taught.pixel, object_id=new_id, confidence=taught.confidence)
-            self.library.remove(object_id)
-        except (LibraryError, OSError) as error:
-            raise ValueError('could not rename %s: %s' % (object_id, error)) from None
-        return '%s: renamed to %s' % (object_id, new_id)
+        """Give ``object_id`` the id ``new_id`` (its date stays); return the localizer's line."""
+        if not new_id.strip():
+            raise ValueError('type the new id of %s first' % object_id)
+        return self._change(RENAME, {'library_object': object_id,
+                                     'library_new_id': new_id.strip()})
 
     def forget(self, object_id: str) -> str:
-        """Delete ``object_id`` and its exemplar."""
-        try:
-            self.library.remove(validate_id(object_id))
-        except (LibraryError, OSError) as error:
-            raise ValueError(str(error)) from None
-        return '%s: forgotten' % object_id
+        """Delete ``object_id``; return the localizer's line."""
+        return self._change(FORGET, {'library_object': object_id})
 
-    def _load(self, object_id: str):
-        try:
-            return self.library.load(validate_id(object_id))
-        except (LibraryError, OSError) as error:
-            raise ValueError(str(error)) from None
+    def _change(self, service: str, parameters: Dict[str, str]) -> str:
+        with self._turn:
+            answer = self._call(service, parameters)
+            self._refresh()  # also after a refusal: the listing the page acted on may be old
+        if not answer.success:
+            raise ValueError(answer.message)
+        return answer.message

@@ -85,7 +85,7 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
     """Return per-node parameter overrides that keep a simulated cell's files in ``directory``."""
     base = directory or str(ros_home() / 'pointing_teach' / 'sim')
     library = Parameter('library_dir', value=base + '/objects')
-    return {'localizer': [library], 'finder': [library], 'console': [library],
+    return {'localizer': [library], 'finder': [library],
             'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
 
 

@@ -18,15 +18,17 @@
 The page and its server are ROS-free (``pointing_teach.console``); this node feeds them the
 camera image and the overlays, the arm's and the calibration's state from /diagnostics and
 ``dobot/pose``, and answers their actions by calling the graph's own services, each bounded by
-a timeout. The library is read and changed through ``LocalLibrary`` (the library directory the
-localizer and the finder use).
+a timeout. The library is listed, renamed and forgotten through the localizer's library
+services (the localizer is its one writer); the page is shown the last listing, refreshed after
+every teach and change, when a page opens, and every ``library_period_s`` while one is open.
 """
 
+import concurrent.futures
 import functools
 import math
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Callable, Dict, List, Optional
 
 import cv2
 from diagnostic_msgs.msg import DiagnosticArray
@@ -43,8 +45,7 @@ from std_srvs.srv import Trigger
 
 from pointing_teach.console.backend import Answer
 from pointing_teach.console.frames import FrameHub
-from pointing_teach.console.library_view import LocalLibrary
-from pointing_teach.library import default_library_dir, ObjectLibrary
+from pointing_teach.console.library_view import FORGET, LIST, RENAME, ServedLibrary
 from pointing_teach.nodes.latest_image import to_rgb
 from pointing_teach.nodes.runtime import run_node, StartupError
 
@@ -60,6 +61,7 @@ SERVICES = {
 }
 # Which node parameter an action's argument sets before the call.
 ARGUMENT_PARAMETERS = {'teach': ('localizer', 'label'), 'find': ('finder', 'object')}
+LIBRARY_OWNER = 'localizer'  # serves the library services; their parameters are its own
 OVERLAYS = {'localizer/attention': 'teach', 'finder/attention': 'find'}
 ARM_STATUS, CALIBRATION_STATUS = 'dobot: Magician', 'calibration'
 DIAGNOSTICS_MAX_AGE_S = 3.0
@@ -95,18 +97,21 @@ class ConsoleNode(Node):
                 integer_range=[IntegerRange(from_value=0, to_value=65535)], **fixed)
         declare('token', '', 'Secret every request must carry (?token=...); empty: none on '
                 'localhost, a generated one printed at start on other addresses', **fixed)
-        declare('library_dir', '', 'Directory of taught objects: the localizer one (empty = '
-                '$ROS_HOME/pointing_teach/objects)', **fixed)
         declare('jpeg_quality', 80, 'JPEG quality of the frames sent to the page (1-100)',
                 integer_range=[IntegerRange(from_value=1, to_value=100)])
         declare('state_period_s', 0.5, 'How often open pages get the cell state, s', **fixed)
-        declare('service_timeout_s', 15.0, 'Longest wait for teach, find, calibrate, s')
+        declare('library_period_s', 5.0, 'How often the library is listed anew while a page is '
+                'open (it is also listed after every teach, rename and forget), s', **fixed)
+        declare('service_timeout_s', 15.0, 'Longest wait for teach, find, calibrate and the '
+                'library services, s')
         declare('motion_timeout_s', 60.0, 'Longest wait for pick and home, s')
         declare('stop_timeout_s', 2.0, 'Longest wait for dobot/stop and clear_alarms, s')
 
         self.hub = FrameHub()
-        self.library = LocalLibrary(ObjectLibrary(
-            str(self._value('library_dir')) or default_library_dir()))
+        self.library = ServedLibrary(self._call_library)
+        # Listings a node callback asks for run here, never in the callback itself.
+        self._lister = concurrent.futures.ThreadPoolExecutor(1, 'console-library')
+        self._listing_queued: Optional[concurrent.futures.Future] = None
         self._lock = threading.Lock()
         self._status: Dict[str, tuple] = {}  # diagnostic name -> (status, received monotonic)
         self._pose_mm: Optional[tuple] = None
@@ -121,6 +126,9 @@ class ConsoleNode(Node):
             owner: self.create_client(SetParameters, owner + '/set_parameters',
                                       callback_group=group)
             for owner, _ in ARGUMENT_PARAMETERS.values()}
+        self._library_clients = {
+            service: self.create_client(Trigger, service, callback_group=group)
+            for service in (LIST, RENAME, FORGET)}
         # The camera and the pose only while a page is open: a cell nobody watches costs
         # the console next to nothing. The server says when pages come and go.
         self._watching: List[Subscription] = []
@@ -130,6 +138,7 @@ class ConsoleNode(Node):
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.create_subscription(PointStamped, 'taught_object', self._on_taught, 10)
         self.server = self._start_server()
+        self.create_timer(float(self._value('library_period_s')), self._list_while_watched)
 
     def _declare(self, name: str, default, description: str, **descriptor) -> None:
         self.declare_parameter(name, default, ParameterDescriptor(description=description,
@@ -170,6 +179,7 @@ class ConsoleNode(Node):
                 self.create_subscription(Image, 'image_raw', functools.partial(
                     self._on_frame, 'camera'), qos_profile_sensor_data),
                 self.create_subscription(PoseStamped, 'dobot/pose', self._on_pose, 10)]
+            self._list_library_soon()
         elif not watched and self._watching:
             for subscription in self._watching:
                 self.destroy_subscription(subscription)
@@ -197,13 +207,26 @@ class ConsoleNode(Node):
     def _on_taught(self, msg: PointStamped) -> None:
         with self._lock:
             if self._teaching:
-                return
+                return  # act() lists the library itself when its teach is answered
+        self._lister.submit(self._announce_taught, msg.point.x, msg.point.y)
+
+    def _announce_taught(self, x: float, y: float) -> None:
+        self.library.refresh()
         entries, _ = self.library.listing()
         text = ('%s taught, not from this page (hands-free teaching or another client), at '
-                'pixel (%.0f, %.0f)' % (entries[-1]['id'] if entries else 'an object',
-                                        msg.point.x, msg.point.y))
+                'pixel (%.0f, %.0f)' % (entries[-1]['id'] if entries else 'an object', x, y))
         self.get_logger().info(text)
         self.server.announce(text)
+
+    def _list_while_watched(self) -> None:
+        if self.server.page_count > 0:
+            self._list_library_soon()
+
+    def _list_library_soon(self) -> None:
+        """List the library in the background, unless a listing is already waiting to run."""
+        queued = self._listing_queued
+        if queued is None or queued.running() or queued.done():
+            self._listing_queued = self._lister.submit(self.library.refresh)
 
     # -- what the page asks ----------------------------------------------------------------
 
@@ -215,7 +238,7 @@ class ConsoleNode(Node):
         return status
 
     def state(self) -> dict:
-        """Return what the page shows: the arm, the calibration, the library."""
+        """Return what the page shows: the arm, the calibration, the last library listing."""
         entries, problems = self.library.listing()
         return {'arm': self._arm_state(), 'calibration': self._calibration_state(),
                 'library': entries, 'library_problems': problems}
@@ -250,13 +273,16 @@ class ConsoleNode(Node):
         self._count_teach(action, 1)
         try:
             if action in ARGUMENT_PARAMETERS:
-                answer = self._set_parameter(*ARGUMENT_PARAMETERS[action], argument.strip())
+                owner, name = ARGUMENT_PARAMETERS[action]
+                answer = self._set_parameters(owner, {name: argument.strip()})
                 if not answer.success:
                     return answer
             answer = self._call(action)
             if action == 'teach' and argument.strip():
                 # An auto-named teach must never reuse this label (and replace the object).
-                self._set_parameter(*ARGUMENT_PARAMETERS[action], '')
+                self._set_parameters(owner, {name: ''})
+            if action == 'teach' and answer.success:
+                self.library.refresh()  # the page shows the new crop with the answer
         finally:
             self._count_teach(action, -1)
         self.get_logger().info('%s: %s' % (action, answer.message))
@@ -267,25 +293,43 @@ class ConsoleNode(Node):
             with self._lock:
                 self._teaching += change
 
-    def _call(self, action: str):
-        service, owner, timeout_name = SERVICES[action]
-        return self._request(self._action_clients[action], Trigger.Request(), owner,
-                             float(self._value(timeout_name)),
+    def _call(self, action: str) -> Answer:
+        _, owner, timeout_name = SERVICES[action]
+        return self._trigger(self._action_clients[action], owner,
+                             float(self._value(timeout_name)))
+
+    def _call_library(self, service: str, parameters: Dict[str, str]) -> Answer:
+        """Set the localizer's ``parameters``, then call its library ``service``."""
+        if parameters:
+            answer = self._set_parameters(LIBRARY_OWNER, parameters)
+            if not answer.success:
+                return answer
+        return self._trigger(self._library_clients[service], LIBRARY_OWNER,
+                             float(self._value('service_timeout_s')))
+
+    def _trigger(self, client, owner: str, timeout_s: float) -> Answer:
+        return self._request(client, Trigger.Request(), owner, timeout_s,
                              lambda result: (result.success, result.message))
 
-    def _set_parameter(self, owner: str, name: str, value: str):
+    def _set_parameters(self, owner: str, values: Dict[str, str]) -> Answer:
+        """Set string parameters of ``owner`` in one request; fail on the first refusal."""
         request = SetParameters.Request(parameters=[
-            Parameter(name, value=value).to_parameter_msg()])
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
 
         def outcome(result):
-            if result.results and result.results[0].successful:
-                return True, '%s.%s = %r' % (owner, name, value)
-            reason = result.results[0].reason if result.results else 'no result'
-            return False, 'could not set %s.%s to %r: %s' % (owner, name, value, reason)
+            if len(result.results) != len(values):
+                return False, 'could not set the parameters of %s: no result' % owner
+            for (name, value), each in zip(values.items(), result.results):
+                if not each.successful:
+                    return False, 'could not set %s.%s to %r: %s' % (owner, name, value,
+                                                                     each.reason)
+            return True, ', '.join('%s.%s = %r' % (owner, name, value)
+                                   for name, value in values.items())
         return self._request(self._parameter_setters[owner], request, owner,
                              float(self._value('service_timeout_s')), outcome)
 
-    def _request(self, client, request, owner: str, timeout_s: float, outcome):
+    def _request(self, client, request, owner: str, timeout_s: float,
+                 outcome: Callable[[object], tuple]) -> Answer:
         """Call ``client`` and wait at most ``timeout_s``; ``outcome(result)`` is the answer."""
         name = self.resolve_service_name(client.srv_name)
         if not client.wait_for_service(timeout_sec=min(READY_WAIT_S, timeout_s)):
@@ -303,10 +347,13 @@ class ConsoleNode(Node):
         return Answer(*outcome(result))
 
     def destroy_node(self) -> None:
-        """Stop the web server with the node."""
+        """Stop the web server and the background listing with the node."""
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()
+        lister = getattr(self, '_lister', None)
+        if lister is not None:
+            lister.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
 
