@@ -14,7 +14,8 @@
 
 
 """The console page in a real browser (Debian's chromium, driven by Playwright) on the
-simulated cell: live image, calibrate, teach, find, pick, STOP, the library, the token.
+simulated cell: live image, calibrate, teach, find, pick, STOP, the library (through the
+localizer's services), the token.
 
 One cell and one browser serve every test here, to keep the suite's time modest.
 """
@@ -155,10 +156,13 @@ def test_calibrate_teach_find_pick_stop_rename_forget(page, cell):
         finder.set_parameters([Parameter('confidence_threshold', value=float(
             finder.model.threshold))])
 
+    taught_on = page.inner_text('.card[data-id=target] div')
     page.fill('.card[data-id=target] input', 'renamed')
     page.click('.card[data-id=target] button:text("Rename")')
     page.wait_for_selector('.card[data-id=renamed]', timeout=10000)
     assert page.query_selector('.card[data-id=target]') is None
+    assert page.inner_text('.card[data-id=renamed] div') == taught_on  # the localizer's rename
+    assert 'rename: renamed: renamed from target' in page.inner_text('#log')
     page.click('.card[data-id=renamed] button:text("Forget")')
     page.wait_for_selector('.card[data-id=renamed]', state='detached', timeout=10000)
     assert 'forget: renamed: forgotten' in page.inner_text('#log')
