@@ -42,13 +42,25 @@ class Rig:
         self.pixels = self.client.create_publisher(PointStamped, 'object_pixel', 10)
         self.positions = []
         self._requests = 0
-        self.client.create_subscription(PointStamped, 'object_position', self.positions.append,
-                                        10)
+        self._position_subscription = self.client.create_subscription(
+            PointStamped, 'object_position', self.positions.append, 10)
         executor.add_node(self.node)
         executor.add_node(self.client)
 
+    def matched(self, *endpoints, timeout: float = 30.0) -> None:
+        """Wait until each endpoint has met its other side: what is sent before is lost.
+
+        Discovery takes a moment, much longer on a loaded machine.
+        """
+        def count(endpoint) -> int:
+            return (endpoint.get_subscription_count() if hasattr(endpoint, 'publish')
+                    else endpoint.get_publisher_count())
+        assert self.spin_until(lambda: all(count(each) > 0 for each in endpoints), timeout), (
+            'the calibration node and the client never discovered each other')
+
     def show(self, rgb) -> None:
         """Publish a frame until the node holds it."""
+        self.matched(self.camera)
         before = self.node.latest.received_at
         for _ in range(50):
             self.camera.publish(array_to_image(rgb, 'rgb8'))
@@ -60,13 +72,14 @@ class Rig:
         """Call the calibrate service."""
         return self._call(self.client, 'calibrate')
 
-    def convert(self, u: float, v: float, wait: float = 5.0):
+    def convert(self, u: float, v: float, wait: float = 10.0):
         """Publish an object pixel; return the object_position it became (None if none).
 
         The pixel is republished until an answer comes, so each request carries its own stamp
         (nanosec) and only the answer with that stamp counts: a late answer to an earlier
         request must not be taken for this one's.
         """
+        self.matched(self.pixels, self._position_subscription)
         self._requests += 1
         msg = PointStamped()
         msg.header.stamp.sec = 42
