@@ -33,6 +33,9 @@ import time
 from geometry_msgs.msg import PointStamped
 import pytest
 import rclpy
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
+from sensor_msgs.msg import Image
 
 from pointing_teach.sim.camera import VirtualCamera
 
@@ -78,9 +81,27 @@ def processes(tmp_path):
         print('--- %s (exit %s)\n%s' % (name, process.returncode, tail))
 
 
-def test_teach_find_pick_across_processes(processes, ros_context, executor, call):
+def test_teach_find_pick_across_processes(processes, ros_context, executor, spin_until, call):
     user = rclpy.create_node('readme_user', context=ros_context)
     executor.add_node(user)
+    stamps, pixels, positions = [], [], []
+    user.create_subscription(Image, 'image_raw', lambda msg: stamps.append(
+        Time.from_msg(msg.header.stamp)), qos_profile_sensor_data)
+    # Subscribed from the start: a subscription made just before find may not yet have met
+    # the finder when it publishes.
+    user.create_subscription(PointStamped, 'object_pixel', pixels.append, 10)
+    user.create_subscription(PointStamped, 'object_position', positions.append, 10)
+
+    def fresh_frames(count: int = 2, timeout: float = 60.0) -> None:
+        """Wait for ``count`` frames stamped after now: they show the world as changed.
+
+        sim_cell stamps a frame when it reads the world; the nodes are sent each frame as this
+        test is, so by the second one here they hold the first (on a loaded machine the
+        simulated camera itself may take well over a second to render a frame).
+        """
+        since = user.get_clock().now()
+        assert spin_until(lambda: sum(stamp > since for stamp in stamps) >= count, timeout), (
+            'sim_cell published no frame for %.0f s' % timeout)
 
     def service(name, data=None, timeout=60.0):
         # Right after start a node may not have discovered the camera yet: it says so, and a
@@ -93,23 +114,25 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, call
             time.sleep(0.5)
 
     assert service('sim/show_board', True).success
-    time.sleep(1.0)
+    fresh_frames()
     calibration = service('calibrate')
     assert calibration.success, calibration.message
     assert service('sim/show_board', False).success
 
     target = service('sim/point_at').message.split(': a hand points at it')[0]
-    time.sleep(1.0)
+    fresh_frames()
     taught = service('teach_object')
     assert taught.success and taught.message.startswith('object-1: taught at pixel')
 
     assert service('sim/shuffle').success
-    time.sleep(1.0)
-    pixels = []
-    user.create_subscription(PointStamped, 'object_pixel', pixels.append, 10)
+    fresh_frames()
     found = service('find_object')
     assert found.success and found.message.startswith('object-1: found at pixel'), found.message
-    time.sleep(0.5)
+    # The pick goes to the newest object_position the dobot node holds: the one calibration
+    # made of this find's pixel (same header), sent to the dobot node as to this test.
+    assert spin_until(lambda: pixels and any(
+        position.header.stamp == pixels[-1].header.stamp for position in positions), 30.0), (
+        'the found pixel never became an object_position')
     picked = service('pick', timeout=120.0)
     assert picked.success, picked.message
 
