@@ -76,10 +76,10 @@ def read_exemplar(directory: str, path: str) -> bytes:
     """
     root, candidate = pathlib.Path(directory), pathlib.Path(path)
     if not (root.is_absolute() and candidate.is_absolute()):
-        raise ValueError('the library listing gave a relative path')
+        raise ValueError('the library listing gave a relative path: %s in %s' % (path, directory))
     try:
         root, candidate = root.resolve(strict=True), candidate.resolve(strict=True)
-        if candidate == root or not candidate.is_relative_to(root):
+        if not candidate.is_relative_to(root):
             raise ValueError('%s is outside the library directory %s' % (path, directory))
         # NOFOLLOW: a symlink put in place of the checked file since is not followed;
         # NONBLOCK: a FIFO does not hold the open until someone writes to it.
