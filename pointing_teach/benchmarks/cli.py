@@ -27,6 +27,8 @@ SUBCOMMANDS = {
     'model': 'pointing_teach.benchmarks.model',
     'codec': 'pointing_teach.benchmarks.codec',
     'dobot': 'pointing_teach.benchmarks.dobot',
+    'services': 'pointing_teach.benchmarks.services',
+    'transport': 'pointing_teach.benchmarks.transport',
 }
 DEFAULT = 'model'
 

@@ -44,7 +44,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
-from pointing_teach.nodes.runtime import default_to_localhost, shutdown_executor, StartupError
+from pointing_teach.nodes.runtime import configure_middleware, shutdown_executor, StartupError
 
 SERVICE_TIMEOUT_S = 120.0
 
@@ -312,7 +312,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.time_scale <= 0:
         parser.error('--rounds must be >= 1 and --time-scale > 0')
-    default_to_localhost()
+    configure_middleware()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
         os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))

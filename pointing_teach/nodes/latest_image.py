@@ -12,15 +12,25 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The newest ``image_raw`` frame, kept for services that work on "the latest image"."""
+"""The newest ``image_raw`` frame, kept for services that work on "the latest image".
+
+The subscription takes the reliability of the topic's publishers, as ``ros2 topic echo`` does
+(ros2cli's QoS adaptation): reliable when every publisher is reliable, best effort otherwise.
+A best-effort subscription would match a reliable publisher too, but then the middleware never
+repeats a lost fragment: a large frame whose fragment is dropped is lost, and a very large one
+(5000x5000) never arrives at all. The publishers are looked at again every
+``MATCH_PERIOD_S``, so a camera started (or restarted with other QoS) later is matched too.
+"""
 
 import threading
-from typing import NamedTuple, Optional
+from typing import List, NamedTuple, Optional
 
 import cv2
 import numpy as np
+from rclpy.event_handler import (
+    QoSMessageLostInfo, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks)
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
@@ -59,25 +69,95 @@ def to_rgb(msg: Image) -> np.ndarray:
     return array.copy() if code is None else cv2.cvtColor(array, code)
 
 
-class LatestImage:
-    """Subscribe ``image_raw`` with sensor-data QoS and keep the newest frame.
+MATCH_PERIOD_S = 1.0
+QUEUE_DEPTH = 5  # as sensor-data QoS: room for a frame or two while a callback runs
 
-    Sensor-data QoS (best effort) receives from reliable and best-effort publishers alike.
+
+def matching_reliability(publishers: List[ReliabilityPolicy],
+                         current: ReliabilityPolicy) -> ReliabilityPolicy:
+    """Return the reliability that receives every frame of ``publishers``.
+
+    Reliable when all of them are reliable, best effort when any is not (a reliable
+    subscription cannot match a best-effort publisher); ``current`` when there are none.
+    """
+    if not publishers:
+        return current
+    if all(policy == ReliabilityPolicy.RELIABLE for policy in publishers):
+        return ReliabilityPolicy.RELIABLE
+    return ReliabilityPolicy.BEST_EFFORT
+
+
+def _policy_name(policy: ReliabilityPolicy) -> str:
+    return 'reliable' if policy == ReliabilityPolicy.RELIABLE else 'best effort'
+
+
+class LatestImage:
+    """Subscribe ``image_raw`` with the publishers' reliability and keep the newest frame.
+
     The frame is converted when asked for, not on arrival, so a 30 Hz camera costs one copy.
+    ``reliability`` fixes the subscription's instead (for comparisons); None matches.
     """
 
-    def __init__(self, node: Node, topic: str = 'image_raw', callback_group=None):
+    def __init__(self, node: Node, topic: str = 'image_raw', callback_group=None,
+                 reliability: Optional[ReliabilityPolicy] = None) -> None:
         self._node = node
+        self._topic = topic
+        self._callback_group = callback_group
         self._lock = threading.Lock()
         self._msg: Optional[Image] = None
-        self._received = None
-        self.subscription = node.create_subscription(
-            Image, topic, self._store, qos_profile_sensor_data, callback_group=callback_group)
+        self._received: Optional[Time] = None
+        self.frames_received = 0
+        self.frames_lost = 0
+        self._incompatible = ''
+        self.subscription = None
+        self._subscribe(reliability or ReliabilityPolicy.BEST_EFFORT)
+        if reliability is None:
+            self._match_publishers()
+            node.create_timer(MATCH_PERIOD_S, self._match_publishers,
+                              callback_group=callback_group)
+
+    @property
+    def reliability(self) -> ReliabilityPolicy:
+        """The reliability the subscription has now."""
+        return self._reliability
+
+    def _subscribe(self, reliability: ReliabilityPolicy) -> None:
+        """(Re)create the subscription; the old one goes after the new one is there."""
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
+                         reliability=reliability, durability=DurabilityPolicy.VOLATILE)
+        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible,
+                                            message_lost=self._on_lost)
+        old, self._reliability = self.subscription, reliability
+        self.subscription = self._node.create_subscription(
+            Image, self._topic, self._store, qos, callback_group=self._callback_group,
+            event_callbacks=events)
+        if old is not None:
+            self._node.destroy_subscription(old)
+
+    def _publisher_policies(self) -> List[ReliabilityPolicy]:
+        return [info.qos_profile.reliability for info in
+                self._node.get_publishers_info_by_topic(self.subscription.topic_name)]
+
+    def _match_publishers(self) -> None:
+        wanted = matching_reliability(self._publisher_policies(), self._reliability)
+        if wanted != self._reliability:
+            self._node.get_logger().info('%s: subscribing %s, as its publishers publish' % (
+                self.subscription.topic_name, _policy_name(wanted)))
+            self._subscribe(wanted)
+
+    def _on_incompatible(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        with self._lock:
+            self._incompatible = str(info.last_policy_kind).split('.')[-1].lower()
+
+    def _on_lost(self, info: QoSMessageLostInfo) -> None:
+        with self._lock:
+            self.frames_lost += int(info.total_count_change)
 
     def _store(self, msg: Image) -> None:
         with self._lock:
             self._msg = msg
             self._received = self._node.get_clock().now()
+            self.frames_received += 1
 
     @property
     def received_at(self) -> Optional[Time]:
@@ -92,18 +172,47 @@ class LatestImage:
             return None if self._msg is None else Time.from_msg(self._msg.header.stamp)
 
     def get(self, max_age_s: float) -> StampedImage:
-        """Return the newest frame in RGB, or raise NoImage if none or older than max_age_s."""
+        """Return the newest frame in RGB, or raise NoImage if none or older than max_age_s.
+
+        The message of NoImage says what was last received and what can keep frames away.
+        """
         with self._lock:
             msg, received = self._msg, self._received
         topic = self.subscription.topic_name
         if msg is None:
-            raise NoImage('no image received on %s yet: is the camera (or sim_cell) running?'
-                          % topic)
+            raise NoImage('no image received on %s yet: %s' % (topic, self._diagnosis()))
         age = (self._node.get_clock().now() - received).nanoseconds * 1e-9
         if age > max_age_s:
-            raise NoImage('the latest image on %s is %.1f s old (limit %.1f s): is the camera '
-                          'still publishing?' % (topic, age, max_age_s))
+            raise NoImage('the latest image on %s arrived %.1f s ago (limit %.1f s; %dx%d %s, '
+                          'stamped %.3f): %s' % (
+                              topic, age, max_age_s, msg.width, msg.height, msg.encoding,
+                              Time.from_msg(msg.header.stamp).nanoseconds * 1e-9,
+                              self._diagnosis()))
         try:
             return StampedImage(to_rgb(msg), msg.header)
         except ValueError as error:
             raise NoImage(str(error)) from None
+
+    def _diagnosis(self) -> str:
+        """Say who publishes the topic and what can keep its frames from arriving."""
+        policies = self._publisher_policies()
+        domain = self._node.context.get_domain_id()
+        if not policies:
+            return ('no publisher of it is visible on ROS_DOMAIN_ID %d: is the camera (or '
+                    'sim_cell) running, with the same ROS_DOMAIN_ID and '
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE as this node?' % domain)
+        with self._lock:
+            lost, incompatible = self.frames_lost, self._incompatible
+        causes = []
+        if incompatible:
+            causes.append('its QoS is incompatible with this subscription (%s)' % incompatible)
+        if lost:
+            causes.append('the middleware reported %d frames lost' % lost)
+        if self._reliability == ReliabilityPolicy.BEST_EFFORT:
+            causes.append('a best-effort publisher loses a whole frame when one fragment is '
+                          'lost, large frames most often (publish reliable)')
+        else:
+            causes.append('is the camera still publishing?')
+        return '%d publisher(s) (%s) on ROS_DOMAIN_ID %d; %s' % (
+            len(policies), ', '.join(_policy_name(policy) for policy in policies), domain,
+            '; '.join(causes))

@@ -36,6 +36,24 @@ def default_to_localhost() -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
+FASTDDS_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'fastdds_profile.xml')
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def configure_middleware() -> None:
+    """Set this process's middleware defaults, before rclpy is initialised.
+
+    Discovery stays on this machine (:func:`default_to_localhost`), and Fast DDS (the default
+    RMW) gets the package's profile, whose larger shared-memory segment lets best-effort
+    cameras deliver their frames (see fastdds_profile.xml). A profile, or another RMW, that
+    the user chose is left alone.
+    """
+    default_to_localhost()
+    if os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp').startswith('rmw_fastrtps') \
+            and not any(os.environ.get(name) for name in PROFILE_VARIABLES):
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
+
+
 def shutdown_executor(executor: Executor, spinner: Optional[threading.Thread] = None,
                       timeout_s: float = SHUTDOWN_WAIT_S) -> bool:
     """Stop ``executor`` and wait up to ``timeout_s`` for the callbacks it is still running.
@@ -96,7 +114,7 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
     """
-    default_to_localhost()
+    configure_middleware()
     rclpy.init(args=args)
     nodes: List[Node] = []
     executor: Optional[Executor] = None

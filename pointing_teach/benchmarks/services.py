@@ -1,0 +1,230 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``benchmark services``: teach and find over ROS against the bare model on the same frames.
+
+The ``localizer`` and ``finder`` executables run as processes of their own (as the launch file starts them), with the same
+weights and precision, a temporary library and ``label`` / ``object`` fixed so that the library
+holds one record; this process plays the camera (``image_raw`` at ``--fps``, the frame under
+test) and a client timing each ``teach_object`` / ``find_object`` round trip, alternating with
+a call of the bare model in this process on the same frame, so that load from elsewhere on the
+machine slows both alike. The overhead is the difference of the medians: what ROS, the node and
+the library add to the model.
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from pointing_teach.benchmarks.model import CAMERA_SIZE, timings
+from pointing_teach.vision.assets import AssetError
+from pointing_teach.vision.model import PRECISIONS
+from pointing_teach.vision.weights_io import WeightsError
+
+DESCRIPTION = ('teach and find round trips over ROS against the bare model, median and p95 '
+               '(ms), and the overhead (target: <= 10 ms median)')
+LABEL = 'benchmark-object'
+READY_TIMEOUT_S = 120.0
+CALL_TIMEOUT_S = 30.0
+SETTLE_S = 0.5
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of the services benchmark."""
+    parser.add_argument('--weights', help='weights file (default: the shipped weights)')
+    parser.add_argument('--runs', type=int, default=30, help='timed calls per row')
+    parser.add_argument('--warmup', type=int, default=3, help='untimed calls first')
+    parser.add_argument('--fps', type=float, default=30.0,
+                        help='rate at which the frame under test is published (Hz)')
+    parser.add_argument('--precision', choices=PRECISIONS, default='auto',
+                        help="the backbone's arithmetic (default: %(default)s)")
+
+
+def _frames(model) -> List[Tuple[Tuple[int, int], np.ndarray, np.ndarray]]:
+    """Return (size, exemplar, search) at the model's native size and at 640x480."""
+    from pointing_teach.vision.data import font_generator
+    from pointing_teach.vision.scenes import SceneConfig
+
+    frames = []
+    for size in (model.scene.image_size, CAMERA_SIZE):
+        pair = font_generator('test', SceneConfig(image_size=size)).pair(0, 0)
+        frames.append((size, pair.exemplar, pair.search))
+    return frames
+
+
+def _start_nodes(args: argparse.Namespace, library: str, log_dir: str) -> List[subprocess.Popen]:
+    common = ['-p', 'library_dir:=' + library, '-p', 'precision:=' + args.precision]
+    if args.weights:
+        common += ['-p', 'weights:=' + os.path.abspath(args.weights)]
+    commands = {
+        'localizer': common + ['-p', 'label:=' + LABEL],
+        'finder': common + ['-p', 'object:=' + LABEL, '-p', 'confidence_threshold:=0.0'],
+    }
+    processes = []
+    for name, parameters in commands.items():
+        code = 'import sys; from pointing_teach.nodes.%s_node import main; sys.exit(main())' % name
+        log = open(os.path.join(log_dir, name + '.log'), 'wb')
+        processes.append(subprocess.Popen(
+            [sys.executable, '-c', code, '--ros-args'] + parameters,
+            stdout=log, stderr=subprocess.STDOUT))
+    return processes
+
+
+def _stop_nodes(processes: List[subprocess.Popen]) -> None:
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        try:
+            process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(timeout=15)
+
+
+class _Client:
+    """The camera stand-in and the service client, in this process."""
+
+    def __init__(self, fps: float) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import Image
+        from std_srvs.srv import Trigger
+
+        self.node = rclpy.create_node('benchmark_services')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._camera = self.node.create_publisher(Image, 'image_raw', 1)
+        self._frame = None
+        self.node.create_timer(1.0 / fps, self._publish)
+        self._clients = {name: self.node.create_client(Trigger, name)
+                         for name in ('teach_object', 'find_object')}
+        self._request = Trigger.Request()
+
+    def _publish(self) -> None:
+        if self._frame is not None:
+            self._frame.header.stamp = self.node.get_clock().now().to_msg()
+            self._camera.publish(self._frame)
+
+    def show(self, rgb: np.ndarray) -> None:
+        """Publish ``rgb`` from now on, and give the nodes time to receive it."""
+        from pointing_teach.nodes.image_codec import array_to_image
+
+        self._frame = array_to_image(rgb, 'rgb8')
+        self._frame.header.frame_id = 'camera_optical'
+        self.spin_for(SETTLE_S)
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin the client's executor for ``seconds``."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
+
+    def wait_ready(self, processes: List[subprocess.Popen]) -> None:
+        """Wait until both services are up; raise RuntimeError if a node died or timed out."""
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        while not all(client.service_is_ready() for client in self._clients.values()):
+            if any(process.poll() is not None for process in processes):
+                raise RuntimeError('a node exited before its service came up')
+            if time.monotonic() > deadline:
+                raise RuntimeError('the services did not come up in %.0f s' % READY_TIMEOUT_S)
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def call(self, service: str) -> None:
+        """Call ``service`` once; raise RuntimeError if it fails or does not answer in time."""
+        future = self._clients[service].call_async(self._request)
+        self.executor.spin_until_future_complete(future, timeout_sec=CALL_TIMEOUT_S)
+        if not future.done():
+            raise RuntimeError('%s gave no answer in %.0f s' % (service, CALL_TIMEOUT_S))
+        if not future.result().success:
+            raise RuntimeError('%s failed: %s' % (service, future.result().message))
+
+    def close(self) -> None:
+        """Destroy the client node."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _interleaved(bare, ros, runs: int, warmup: int) -> Tuple[List[float], List[float]]:
+    """Time ``bare`` and ``ros`` alternately, so that a busy machine slows both alike."""
+    for _ in range(warmup):
+        bare()
+        ros()
+    bare_ms, ros_ms = [], []
+    for _ in range(runs):
+        bare_ms += timings(bare, 1, 0)
+        ros_ms += timings(ros, 1, 0)
+    return bare_ms, ros_ms
+
+
+def _measure(args: argparse.Namespace, model) -> Dict[Tuple, Tuple[List[float], List[float]]]:
+    import rclpy
+
+    from pointing_teach.nodes.runtime import configure_middleware
+
+    configure_middleware()
+    times = {}
+    with tempfile.TemporaryDirectory(prefix='benchmark-services-') as scratch:
+        processes = _start_nodes(args, os.path.join(scratch, 'objects'), scratch)
+        rclpy.init()
+        client = None
+        try:
+            client = _Client(args.fps)
+            client.wait_ready(processes)
+            for size, exemplar, search in _frames(model):
+                feature = model.teach(exemplar).feature
+                client.show(exemplar)
+                times[size, 'teach'] = _interleaved(
+                    lambda: model.teach(exemplar), lambda: client.call('teach_object'),
+                    args.runs, args.warmup)
+                client.show(search)
+                times[size, 'find'] = _interleaved(
+                    lambda: model.find(search, feature), lambda: client.call('find_object'),
+                    args.runs, args.warmup)
+        finally:
+            if client is not None:
+                client.close()
+            rclpy.try_shutdown()
+            _stop_nodes(processes)
+    return times
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print one row per (size, call): bare and ROS median and p95, and the overhead."""
+    from pointing_teach.vision.inference import PointingModel
+
+    if args.runs < 1 or args.warmup < 0 or not args.fps > 0:
+        print('error: --runs must be >= 1, --warmup >= 0 and --fps > 0', file=sys.stderr)
+        return 2
+    try:
+        model = PointingModel.load(args.weights, precision=args.precision)
+        times = _measure(args, model)
+    except (AssetError, WeightsError, ValueError, RuntimeError) as error:
+        print('benchmark services: error: %s' % error, file=sys.stderr)
+        return 1
+    print('teach_object / find_object round trips vs the bare model %s (%s), %d runs, '
+          'image_raw at %g Hz' % (model.weights_sha256[:12], model.precision, args.runs,
+                                  args.fps))
+    print('%-9s %-6s %11s %11s %11s %11s %13s' % (
+        'size', 'call', 'bare median', 'bare p95', 'ROS median', 'ROS p95', 'overhead ms'))
+    for (size, call), (b, r) in times.items():
+        print('%-9s %-6s %11.1f %11.1f %11.1f %11.1f %13.1f' % (
+            '%dx%d' % size, call, np.median(b), np.percentile(b, 95), np.median(r),
+            np.percentile(r, 95), np.median(r) - np.median(b)))
+    return 0
