@@ -40,7 +40,8 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={PACKAGE: ['vision/weights/*', 'vision/assets/*', 'nodes/samples/*', 'nodes/*.xml']},
+    package_data={PACKAGE: ['vision/weights/*', 'vision/assets/*', 'nodes/samples/*',
+                            'nodes/*.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

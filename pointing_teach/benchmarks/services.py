@@ -12,15 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``benchmark services``: teach and find over ROS against the bare model on the same frames.
+"""``benchmark services``: teach and find over ROS against the bare model, on the same frames.
 
-The ``localizer`` and ``finder`` executables run as processes of their own (as the launch file starts them), with the same
-weights and precision, a temporary library and ``label`` / ``object`` fixed so that the library
-holds one record; this process plays the camera (``image_raw`` at ``--fps``, the frame under
-test) and a client timing each ``teach_object`` / ``find_object`` round trip, alternating with
-a call of the bare model in this process on the same frame, so that load from elsewhere on the
-machine slows both alike. The overhead is the difference of the medians: what ROS, the node and
-the library add to the model.
+The ``localizer`` and ``finder`` nodes run as processes of their own (as the launch file starts
+them), with the same weights and precision, a temporary library and ``label`` / ``object``
+fixed so that the library holds one record. This process plays the camera (``image_raw`` at
+``--fps``, the frame under test) and the client timing each ``teach_object`` / ``find_object``
+round trip, alternating with a call of the bare model in this process on the same frame, so
+that load from elsewhere on the machine slows both alike. The overhead is the difference of
+the medians: what ROS, the node and the library add to the model.
 """
 
 import argparse

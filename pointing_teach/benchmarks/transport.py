@@ -119,7 +119,8 @@ def _run_once(args: argparse.Namespace, reliability: str) -> str:
         latest = LatestImage(node, reliability=fixed)
         while camera.poll() is None:
             executor.spin_once(timeout_sec=0.1)
-        output = camera.stdout.read().strip()
+        # Its last line; Fast DDS may have printed warnings before it.
+        output = (camera.stdout.read().strip().splitlines() or [''])[-1]
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -156,8 +157,8 @@ def run(args: argparse.Namespace) -> int:
     print('image_raw %dx%d bgr8 at %g fps for %g s, publisher in its own process, subscriber '
           'LatestImage (%s)' % (args.width, args.height, args.fps, args.seconds,
                                 args.subscription))
-    print('%-11s %-12s %9s %9s %9s %8s' % ('publisher', 'subscription', 'published',
-                                          'delivered', '%', 'lost'))
+    print('%-11s %-12s %9s %9s %9s %8s' % (
+        'publisher', 'subscription', 'published', 'delivered', '%', 'lost'))
     print('\n'.join(rows))
     return 0
 

@@ -22,16 +22,38 @@ import threading
 from typing import List, Optional
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from pointing_teach.nodes.latest_image import LatestImage, NoImage
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.robot.calibration import (
     BoardPose, BoardSpec, Calibration, calibrate_from_image, calibrate_from_pairs,
     CalibrationError, default_calibration_path, FRAME, load_point_pairs)
+
+
+_BOARD, _POSE = BoardSpec(), BoardPose()
+PARAMETERS: ParameterTable = {
+    'board_inner_corners': ([_BOARD.cols, _BOARD.rows], 'Inner corners of the chessboard along '
+                            'its X and Y sides; one count odd, the other even (that tells the '
+                            'board orientation)', {}),
+    'square_mm': (_BOARD.square_mm, 'Side of one chessboard square in mm', {}),
+    'board_origin_mm': (list(_POSE.origin_mm), 'Robot-frame (x, y) mm of the board origin: the '
+                        'inner corner of a black corner square, see docs/calibration.md', {}),
+    'board_yaw_deg': (_POSE.yaw_deg, 'Angle from robot +x to board +X in degrees, '
+                      'counter-clockwise seen from above', {}),
+    'point_pairs_file': ('', 'YAML of >= 4 manual pixel/robot pairs; when set, calibrate uses '
+                         'it instead of the chessboard', {}),
+    'calibration_file': ('', 'Where the calibration is saved and loaded at start (empty = '
+                         '$ROS_HOME/pointing_teach/calibration.yaml)', {'read_only': True}),
+    'max_rms_mm': (2.0, 'A fit with a larger RMS reprojection error is refused, mm', {}),
+    'table_z_mm': (-40.0, 'Height of the table plane in magician_base, mm: z of '
+                   'object_position', {}),
+    'max_image_age_s': (2.0, 'A latest image older than this is refused, s', {}),
+}
+USAGE = NodeUsage('calibration', __doc__, PARAMETERS)
 
 
 class CalibrationNode(Node):
@@ -39,31 +61,7 @@ class CalibrationNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('calibration', **kwargs)
-        board, pose = BoardSpec(), BoardPose()
-        self.declare_parameter('board_inner_corners', [board.cols, board.rows],
-                               ParameterDescriptor(
-            description='Inner corners of the chessboard along its X and Y sides; one count odd, '
-                        'the other even (that tells the board orientation)'))
-        self.declare_parameter('square_mm', board.square_mm, ParameterDescriptor(
-            description='Side of one chessboard square in mm'))
-        self.declare_parameter('board_origin_mm', list(pose.origin_mm), ParameterDescriptor(
-            description='Robot-frame (x, y) mm of the board origin: the inner corner of a black '
-                        'corner square, see docs/calibration.md'))
-        self.declare_parameter('board_yaw_deg', pose.yaw_deg, ParameterDescriptor(
-            description='Angle from robot +x to board +X in degrees, counter-clockwise seen '
-                        'from above'))
-        self.declare_parameter('point_pairs_file', '', ParameterDescriptor(
-            description='YAML of >= 4 manual pixel/robot pairs; when set, calibrate uses it '
-                        'instead of the chessboard'))
-        self.declare_parameter('calibration_file', '', ParameterDescriptor(
-            description='Where the calibration is saved and loaded at start (empty = '
-                        '$ROS_HOME/pointing_teach/calibration.yaml)', read_only=True))
-        self.declare_parameter('max_rms_mm', 2.0, ParameterDescriptor(
-            description='A fit with a larger RMS reprojection error is refused'))
-        self.declare_parameter('table_z_mm', -40.0, ParameterDescriptor(
-            description='Height of the table plane in magician_base, mm: z of object_position'))
-        self.declare_parameter('max_image_age_s', 2.0, ParameterDescriptor(
-            description='A latest image older than this is refused'))
+        declare_parameters(self, PARAMETERS)
 
         self._path = str(self.get_parameter('calibration_file').value) or str(
             default_calibration_path())
@@ -145,4 +143,4 @@ class CalibrationNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the calibration node."""
-    return run_node(CalibrationNode, args)
+    return run_node(CalibrationNode, args, USAGE)

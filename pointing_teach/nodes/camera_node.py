@@ -19,7 +19,7 @@ import time
 from typing import List, Optional
 
 import cv2
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -27,12 +27,32 @@ from sensor_msgs.msg import Image
 
 from pointing_teach.capture import open_source, resize, SourceError
 from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 ENCODINGS = ('bgr8', 'rgb8')
 REOPEN_PERIOD_S = 1.0
+READ_ONLY = {'read_only': True}
+PARAMETERS: ParameterTable = {
+    'source': ('synthetic', "A device index ('0'), a device path (/dev/video0), a video file, a "
+               "folder of images (name order), an image file, or 'synthetic'", READ_ONLY),
+    'width': (0, 'Output width in px (0 = the source width; with only height set, keeps the '
+              'aspect ratio)', READ_ONLY),
+    'height': (0, 'Output height in px (0 = the source height)', READ_ONLY),
+    'fps': (30.0, 'Publishing rate in Hz (a device delivers at most its own rate)', READ_ONLY),
+    'frame_id': ('camera_optical', 'frame_id of the published images', {}),
+    'loop': (True, 'At the end of a video, folder or image: start again (true) or stop '
+             'publishing (false; run alone, the node then exits)', {}),
+    'encoding': ('bgr8', 'Published encoding: bgr8 or rgb8', READ_ONLY),
+    'reliability': ('reliable', 'QoS reliability of image_raw: reliable or best_effort',
+                    READ_ONLY),
+    'queue_depth': (2, 'QoS history depth of image_raw, in frames', READ_ONLY),
+    'open_retry_s': (5.0, 'How long to keep retrying to open a device before giving up, s',
+                     READ_ONLY),
+}
+USAGE = NodeUsage('camera', __doc__, PARAMETERS)
 
 
 class CameraNode(Node):
@@ -47,30 +67,7 @@ class CameraNode(Node):
         """
         super().__init__('camera', **kwargs)
         self._shutdown_at_end = shutdown_at_end
-        fixed = {'read_only': True}
-        self.declare_parameter('source', 'synthetic', ParameterDescriptor(
-            description="A device index ('0'), a device path (/dev/video0), a video file, a "
-                        "folder of images (name order), an image file, or 'synthetic'", **fixed))
-        self.declare_parameter('width', 0, ParameterDescriptor(
-            description='Output width in px (0 = the source width; with only height set, '
-                        'keeps the aspect ratio)', **fixed))
-        self.declare_parameter('height', 0, ParameterDescriptor(
-            description='Output height in px (0 = the source height)', **fixed))
-        self.declare_parameter('fps', 30.0, ParameterDescriptor(
-            description='Publishing rate in Hz (a device delivers at most its own rate)', **fixed))
-        self.declare_parameter('frame_id', 'camera_optical', ParameterDescriptor(
-            description='frame_id of the published images'))
-        self.declare_parameter('loop', True, ParameterDescriptor(
-            description='At the end of a video, folder or image: start again (true) or stop '
-                        'publishing (false; run alone, the node then exits)'))
-        self.declare_parameter('encoding', 'bgr8', ParameterDescriptor(
-            description='Published encoding: bgr8 or rgb8', **fixed))
-        self.declare_parameter('reliability', 'reliable', ParameterDescriptor(
-            description='QoS reliability of image_raw: reliable or best_effort', **fixed))
-        self.declare_parameter('queue_depth', 2, ParameterDescriptor(
-            description='QoS history depth of image_raw', **fixed))
-        self.declare_parameter('open_retry_s', 5.0, ParameterDescriptor(
-            description='How long to keep retrying to open a device before giving up', **fixed))
+        declare_parameters(self, PARAMETERS)
 
         encoding = self._string('encoding')
         reliability = self._string('reliability')
@@ -175,4 +172,4 @@ class CameraNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the camera node."""
-    return run_node(lambda: CameraNode(shutdown_at_end=True), args)
+    return run_node(lambda: CameraNode(shutdown_at_end=True), args, USAGE)

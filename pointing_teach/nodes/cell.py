@@ -31,7 +31,6 @@ import os
 import sys
 from typing import List, Optional
 
-from ament_index_python.packages import get_package_share_directory
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -42,27 +41,13 @@ from pointing_teach.nodes.camera_node import CameraNode
 from pointing_teach.nodes.dobot_node import DobotNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
+from pointing_teach.nodes.parameters import package_config_dir
 from pointing_teach.nodes.runtime import run_nodes
 from pointing_teach.nodes.sim_cell_node import SimCellNode
 
 
-PACKAGE = 'pointing_teach'
 SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration')
 HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration')
-
-
-def package_config_dir() -> Optional[str]:
-    """Return the package's config/ folder: installed (colcon) or the source tree (pip -e)."""
-    try:
-        installed = os.path.join(get_package_share_directory(PACKAGE), 'config')
-    except (LookupError, OSError, ValueError):  # not in the ament index (or no index at all)
-        installed = None
-    source = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
-        os.path.abspath(__file__)))), 'config')
-    for folder in (installed, source):
-        if folder and os.path.isfile(os.path.join(folder, 'localizer.yaml')):
-            return folder
-    return None
 
 
 def with_package_parameters(args: List[str], hardware: bool) -> List[str]:
@@ -125,7 +110,12 @@ def build_cell(hardware: bool = False, overrides: Optional[dict] = None,
 def main(args: Optional[List[str]] = None) -> int:
     """Run the whole cell until Ctrl-C."""
     args = sys.argv if args is None else args
-    parser = argparse.ArgumentParser(prog='cell', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog='cell', description=__doc__.splitlines()[0],
+        epilog="Each node's parameters, with their defaults and units: %s --help. The cell "
+               'starts them from %s/<node>.yaml.' % (
+                   ' --help, '.join(sorted(set(SIM_NODES + HARDWARE_NODES))),
+                   package_config_dir() or 'config'))
     parser.add_argument('--hardware', action='store_true',
                         help='use the camera and the Magician instead of the simulated cell')
     options = parser.parse_args(remove_ros_args(args)[1:])

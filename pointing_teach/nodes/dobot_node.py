@@ -26,7 +26,7 @@ from typing import Callable, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
@@ -35,6 +35,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot import protocol
 from pointing_teach.robot.kinematics import WorkspaceError
@@ -51,8 +52,8 @@ def _range(low: float, high: float) -> dict:
     return {'floating_point_range': [FloatingPointRange(from_value=low, to_value=high)]}
 
 
-# name -> (default, description, extra descriptor fields). read_only ones are fixed at start.
-PARAMETERS = {
+# read_only ones are fixed at start.
+PARAMETERS: ParameterTable = {
     'port': ('/dev/ttyUSB0', 'Serial port of the arm (CP210x/CH340: /dev/ttyUSB0, CH9102: '
              '/dev/ttyACM0, or the pty of dobot_emulator); a change reconnects', {}),
     'baudrate': (115200, 'Serial speed; the Magician uses 115200', {'read_only': True}),
@@ -93,6 +94,7 @@ PARAMETERS = {
     'reply_timeout_s': (1.0, 'How long to wait for each reply frame (one retry follows), s',
                         dict(read_only=True, **_range(0.05, 10.0))),
 }
+USAGE = NodeUsage('dobot', __doc__, PARAMETERS)
 ARRAY_LENGTHS = {'drop_pose_mm': 3, 'home_pose_mm': 4}
 
 
@@ -107,9 +109,7 @@ class DobotNode(Node):
         super().__init__('dobot', **kwargs)
         self.add_on_set_parameters_callback(self._check_parameters)
         try:
-            for name, (default, description, extra) in PARAMETERS.items():
-                self.declare_parameter(name, default, ParameterDescriptor(
-                    description=description, **extra))
+            declare_parameters(self, PARAMETERS)
         except InvalidParameterValueException as error:
             self.destroy_node()
             raise StartupError('dobot: %s' % error) from None
@@ -430,4 +430,4 @@ def _parameter_problem(name: str, value: object) -> str:
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the dobot node."""
-    return run_node(DobotNode, args)
+    return run_node(DobotNode, args, USAGE)

@@ -17,14 +17,26 @@
 from typing import List, Optional
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, TaughtObject
 from pointing_teach.nodes.latest_image import NoImage, StampedImage
-from pointing_teach.nodes.model_node import ModelNode
+from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import draw_find_overlay
+
+
+PARAMETERS: ParameterTable = {
+    'object': ('', 'Id of the object to find (empty = the most recently taught one)', {}),
+    'confidence_threshold': (None, 'Below this confidence the object counts as not in the '
+                             'image (default: the threshold shipped with the weights)',
+                             {'floating_point_range': [
+                                 FloatingPointRange(from_value=0.0, to_value=1.0)]}),
+    'track': (False, 'Find the object in every new frame and publish object_pixel', {}),
+}
+USAGE = NodeUsage('finder', __doc__, {**MODEL_PARAMETERS, **PARAMETERS})
 
 
 class FinderNode(ModelNode):
@@ -32,15 +44,8 @@ class FinderNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('finder', model=model, **kwargs)
-        self.declare_parameter('object', '', ParameterDescriptor(
-            description='Id of the object to find (empty = the most recently taught one)'))
-        self.declare_parameter('confidence_threshold', float(self.model.threshold),
-                               ParameterDescriptor(
-            description='Below this confidence the object counts as not in the image '
-                        '(default: the threshold shipped with the weights)',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)]))
-        self.declare_parameter('track', False, ParameterDescriptor(
-            description='Find the object in every new frame and publish object_pixel'))
+        declare_parameters(self, PARAMETERS,
+                           {'confidence_threshold': float(self.model.threshold)})
         self._pixel = self.create_publisher(PointStamped, 'object_pixel', 10)
         self._overlay = self.create_overlay_publisher('finder/attention')
         self.create_service(Trigger, 'find_object', self._find_service,
@@ -98,4 +103,4 @@ class FinderNode(ModelNode):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the finder node."""
-    return run_node(FinderNode, args)
+    return run_node(FinderNode, args, USAGE)

@@ -70,7 +70,7 @@ def to_rgb(msg: Image) -> np.ndarray:
 
 
 MATCH_PERIOD_S = 1.0
-QUEUE_DEPTH = 5  # as sensor-data QoS: room for a frame or two while a callback runs
+QUEUE_DEPTH = 10  # frames queued while the executor is busy (a third of a second at 30 fps)
 
 
 def matching_reliability(publishers: List[ReliabilityPolicy],

@@ -17,14 +17,21 @@
 from typing import List, Optional
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
 from pointing_teach.nodes.latest_image import NoImage
-from pointing_teach.nodes.model_node import ModelNode
+from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
+
+
+PARAMETERS: ParameterTable = {
+    'label': ('', 'Id under which the next teach stores the object (empty = object-N)', {}),
+    'exemplar_crop_px': (48, 'Side of the exemplar crop stored with the object, in pixels', {}),
+}
+USAGE = NodeUsage('localizer', __doc__, {**MODEL_PARAMETERS, **PARAMETERS})
 
 
 class LocalizerNode(ModelNode):
@@ -32,10 +39,7 @@ class LocalizerNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('localizer', model=model, **kwargs)
-        self.declare_parameter('label', '', ParameterDescriptor(
-            description='Id under which the next teach stores the object (empty = object-N)'))
-        self.declare_parameter('exemplar_crop_px', 48, ParameterDescriptor(
-            description='Side of the exemplar crop stored with the object, in pixels'))
+        declare_parameters(self, PARAMETERS)
         self._taught = self.create_publisher(PointStamped, 'taught_object', 10)
         self._overlay = self.create_overlay_publisher('localizer/attention')
         self.create_service(Trigger, 'teach_object', self._teach,
@@ -72,4 +76,4 @@ class LocalizerNode(ModelNode):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the localizer node."""
-    return run_node(LocalizerNode, args)
+    return run_node(LocalizerNode, args, USAGE)

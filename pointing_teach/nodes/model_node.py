@@ -16,7 +16,6 @@
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import Image
@@ -25,9 +24,23 @@ from std_msgs.msg import Header
 from pointing_teach.library import default_library_dir, ObjectLibrary
 from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.latest_image import LatestImage
+from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.weights_io import WeightsError
+
+
+READ_ONLY = {'read_only': True}
+MODEL_PARAMETERS: ParameterTable = {
+    'weights': ('', 'Model weights file (empty = the weights shipped with the package)',
+                READ_ONLY),
+    'precision': ('auto', "The model backbone's arithmetic: auto (bfloat16 where the CPU "
+                  'computes it natively, else float32), float32 or bfloat16', READ_ONLY),
+    'library_dir': ('', 'Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
+                    'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
+    'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
+                        'refused', {}),
+}
 
 
 class ModelNode(Node):
@@ -39,18 +52,7 @@ class ModelNode(Node):
 
     def __init__(self, name: str, model=None, **kwargs) -> None:
         super().__init__(name, **kwargs)
-        fixed = {'read_only': True}
-        self.declare_parameter('weights', '', ParameterDescriptor(
-            description='Model weights file (empty = the weights shipped with the package)',
-            **fixed))
-        self.declare_parameter('precision', 'auto', ParameterDescriptor(
-            description="The model backbone's arithmetic: auto (bfloat16 where the CPU computes "
-                        'it natively, else float32), float32 or bfloat16', **fixed))
-        self.declare_parameter('library_dir', '', ParameterDescriptor(
-            description='Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
-                        'ROS_HOME defaulting to ~/.ros)', **fixed))
-        self.declare_parameter('max_image_age_s', 2.0, ParameterDescriptor(
-            description='A latest image older than this (seconds since it arrived) is refused'))
+        declare_parameters(self, MODEL_PARAMETERS)
         self.model = model if model is not None else self._load_model()
         library_dir = str(self.get_parameter('library_dir').value) or default_library_dir()
         self.library = ObjectLibrary(library_dir)

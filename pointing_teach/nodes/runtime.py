@@ -23,6 +23,8 @@ import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
+from pointing_teach.nodes.parameters import format_usage, NodeUsage, wants_help
+
 SHUTDOWN_WAIT_S = 10.0
 
 
@@ -97,14 +99,18 @@ def stop_spinning(executor: Executor) -> None:
     guard.trigger()
 
 
-def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
+def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
+             usage: Optional[NodeUsage] = None) -> int:
     """Run the one node built by ``make_node``; see :func:`run_nodes`."""
-    return run_nodes(lambda: [make_node()], args)
+    return run_nodes(lambda: [make_node()], args, usage=usage)
 
 
 def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]] = None,
-              threads: int = 4) -> int:
+              threads: int = 4, usage: Optional[NodeUsage] = None) -> int:
     """Initialise rclpy, spin the nodes built by ``make_nodes`` until shutdown, clean up.
+
+    With ``-h`` or ``--help`` (outside ``--ros-args``) it prints ``usage`` and returns 0
+    before anything starts.
 
     The executor is multithreaded so that slow callbacks (inference, arm motion) in their own
     callback groups never stall subscriptions or a stop service. It gets at least ``threads``
@@ -114,6 +120,9 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
     """
+    if usage is not None and wants_help(args):
+        print(format_usage(usage))
+        return 0
     configure_middleware()
     rclpy.init(args=args)
     nodes: List[Node] = []

@@ -23,7 +23,6 @@ import json
 import os
 from typing import List, Optional
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -32,9 +31,26 @@ from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.library import ros_home
 from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot.emulator import MagicianEmulator
 from pointing_teach.sim.world import SimWorld
+
+
+READ_ONLY = {'read_only': True}
+PARAMETERS: ParameterTable = {
+    'fps': (10.0, 'Rate of the simulated camera, Hz', READ_ONLY),
+    'frame_id': ('camera_optical', 'frame_id of the published images', READ_ONLY),
+    'seed': (0, 'Seed of the world: layout, pointing, shuffles, noise', READ_ONLY),
+    'split': ('test', "Emoji split on the table: 'test' (held out from training) or 'train'",
+              READ_ONLY),
+    'noise_sigma': (2.0, 'Camera pixel noise, grey levels', READ_ONLY),
+    'emulator_link': ('', "Symlink to the emulated arm's pty, the dobot node's port (empty = "
+                      '$ROS_HOME/pointing_teach/sim_magician)', READ_ONLY),
+    'emulator_time_scale': (1.0, 'Emulated motion time factor (1.0 real time, 0.1 ten times '
+                            'faster)', READ_ONLY),
+}
+USAGE = NodeUsage('sim_cell', __doc__, PARAMETERS)
 
 
 def default_emulator_link() -> str:
@@ -47,24 +63,7 @@ class SimCellNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('sim_cell', **kwargs)
-        fixed = {'read_only': True}
-        self.declare_parameter('fps', 10.0, ParameterDescriptor(
-            description='Rate of the simulated camera, Hz', **fixed))
-        self.declare_parameter('frame_id', 'camera_optical', ParameterDescriptor(
-            description='frame_id of the published images', **fixed))
-        self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='Seed of the world: layout, pointing, shuffles, noise', **fixed))
-        self.declare_parameter('split', 'test', ParameterDescriptor(
-            description="Emoji split on the table: 'test' (held out from training) or 'train'",
-            **fixed))
-        self.declare_parameter('noise_sigma', 2.0, ParameterDescriptor(
-            description='Camera pixel noise, grey levels', **fixed))
-        self.declare_parameter('emulator_link', '', ParameterDescriptor(
-            description="Symlink to the emulated arm's pty, the dobot node's port (empty = "
-                        '$ROS_HOME/pointing_teach/sim_magician)', **fixed))
-        self.declare_parameter('emulator_time_scale', 1.0, ParameterDescriptor(
-            description='Emulated motion time factor (1.0 real time, 0.1 ten times faster)',
-            **fixed))
+        declare_parameters(self, PARAMETERS)
 
         split = str(self.get_parameter('split').value)
         if split not in ('test', 'train'):
@@ -154,4 +153,4 @@ class SimCellNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the simulated cell."""
-    return run_node(SimCellNode, args)
+    return run_node(SimCellNode, args, USAGE)
