@@ -9,4 +9,5 @@ camera:
     loop: true
     encoding: bgr8
     reliability: reliable    # best_effort for lossy links
+    publish_compressed: false   # true: also image_raw/compressed (JPEG) for viewers
     open_retry_s: 5.0

@@ -177,7 +177,8 @@ def test_stale_image_is_refused(cell, scene):
     cell.show(scene)
     cell.localizer.set_parameters([Parameter('max_image_age_s', value=0.0)])
     response = cell.call('teach_object')
-    assert not response.success and 's old' in response.message
+    assert not response.success and 'arrived' in response.message
+    assert '200x160 rgb8' in response.message and 'publisher(s)' in response.message
 
 
 def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, call,

@@ -23,6 +23,7 @@ nodes used before they matched their publishers.
 """
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -59,7 +60,7 @@ def _qos(reliability: str):
                       else ReliabilityPolicy.BEST_EFFORT)
 
 
-def publish_frames(reliability: str, width: int, height: int, fps: float,
+def publish_frames(topic: str, reliability: str, width: int, height: int, fps: float,
                    seconds: float) -> int:
     """Be the camera: publish ``seconds * fps`` bgr8 frames once subscribed; print the count."""
     import numpy as np
@@ -73,7 +74,7 @@ def publish_frames(reliability: str, width: int, height: int, fps: float,
     rclpy.init()
     node = rclpy.create_node('benchmark_transport_camera')
     try:
-        publisher = node.create_publisher(Image, 'image_raw', _qos(reliability))
+        publisher = node.create_publisher(Image, topic, _qos(reliability))
         deadline = time.monotonic() + WAIT_FOR_SUBSCRIBER_S
         while publisher.get_subscription_count() == 0:
             if time.monotonic() > deadline:
@@ -108,15 +109,17 @@ def _run_once(args: argparse.Namespace, reliability: str) -> str:
 
     fixed = {'matched': None, 'reliable': ReliabilityPolicy.RELIABLE,
              'best_effort': ReliabilityPolicy.BEST_EFFORT}[args.subscription]
+    # A topic of its own: no other publisher on this ROS_DOMAIN_ID can add frames to the count.
+    topic = 'benchmark_transport_%d/image_raw' % os.getpid()
     camera = subprocess.Popen(
-        [sys.executable, '-m', 'pointing_teach.benchmarks.transport', reliability,
+        [sys.executable, '-m', 'pointing_teach.benchmarks.transport', topic, reliability,
          str(args.width), str(args.height), repr(args.fps), repr(args.seconds)],
         stdout=subprocess.PIPE, text=True)
     node = rclpy.create_node('benchmark_transport')
     executor = MultiThreadedExecutor()
     executor.add_node(node)
     try:
-        latest = LatestImage(node, reliability=fixed)
+        latest = LatestImage(node, topic, reliability=fixed)
         while camera.poll() is None:
             executor.spin_once(timeout_sec=0.1)
         # Its last line; Fast DDS may have printed warnings before it.
@@ -164,8 +167,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _camera_main(argv: Optional[List[str]] = None) -> int:
-    reliability, width, height, fps, seconds = (sys.argv[1:] if argv is None else argv)
-    return publish_frames(reliability, int(width), int(height), float(fps), float(seconds))
+    topic, reliability, width, height, fps, seconds = (sys.argv[1:] if argv is None else argv)
+    return publish_frames(topic, reliability, int(width), int(height), float(fps),
+                          float(seconds))
 
 
 if __name__ == '__main__':

@@ -23,10 +23,10 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image
+from std_msgs.msg import Header
 
 from pointing_teach.capture import open_source, resize, SourceError
-from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 
@@ -49,6 +49,9 @@ PARAMETERS: ParameterTable = {
     'reliability': ('reliable', 'QoS reliability of image_raw: reliable or best_effort',
                     READ_ONLY),
     'queue_depth': (2, 'QoS history depth of image_raw, in frames', READ_ONLY),
+    'publish_compressed': (False, 'Also publish image_raw/compressed (sensor_msgs/'
+                           "CompressedImage, JPEG, image_transport's naming), encoded only "
+                           'while subscribed', READ_ONLY),
     'open_retry_s': (5.0, 'How long to keep retrying to open a device before giving up, s',
                      READ_ONLY),
 }
@@ -93,7 +96,8 @@ class CameraNode(Node):
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST,
                          depth=self.get_parameter('queue_depth').value,
                          reliability=RELIABILITY[reliability])
-        self._publisher = self.create_publisher(Image, 'image_raw', qos)
+        self._publisher = ImagePublisher(self, 'image_raw', qos,
+                                         compressed=self.get_parameter('publish_compressed').value)
         # The timer's read and destroy_node's release never overlap: OpenCV aborts the process
         # when a capture is released under a read.
         self._source_lock = threading.Lock()
@@ -143,10 +147,8 @@ class CameraNode(Node):
         frame = resize(frame, *self._size)
         if self._encoding == 'rgb8':
             frame = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
-        msg = array_to_image(frame, self._encoding)
-        msg.header.stamp = stamp
-        msg.header.frame_id = self._string('frame_id')
-        self._publisher.publish(msg)
+        self._publisher.publish(frame, self._encoding,
+                                Header(stamp=stamp, frame_id=self._string('frame_id')))
         self.frames_published += 1
 
     def _recover(self) -> None:

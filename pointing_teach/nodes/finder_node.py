@@ -65,7 +65,7 @@ class FinderNode(ModelNode):
         found = result.confidence >= threshold
         if found:
             self._pixel.publish(self.pixel_message(image.header, result.pixel))
-        self.publish_overlay(self._overlay, draw_find_overlay(image.rgb, result, found),
+        self.publish_overlay(self._overlay, lambda: draw_find_overlay(image.rgb, result, found),
                              image.header)
         return result, found, threshold
 

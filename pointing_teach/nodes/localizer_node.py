@@ -66,7 +66,8 @@ class LocalizerNode(ModelNode):
                 self.library.directory, error)
             return response
         self._taught.publish(self.pixel_message(image.header, result.pixel))
-        self.publish_overlay(self._overlay, draw_teach_overlay(image.rgb, result), image.header)
+        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(image.rgb, result),
+                             image.header)
         response.success = True
         response.message = '%s: taught at pixel (%.1f, %.1f), confidence %.2f' % (
             taught.id, result.pixel[0], result.pixel[1], result.confidence)

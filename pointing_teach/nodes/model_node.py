@@ -14,15 +14,16 @@
 
 """What the localizer and the finder share: the model, the library, the latest image."""
 
+from typing import Callable
+
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from pointing_teach.library import default_library_dir, ObjectLibrary
-from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.latest_image import LatestImage
 from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
@@ -74,13 +75,22 @@ class ModelNode(Node):
         """The current ``max_image_age_s`` parameter."""
         return float(self.get_parameter('max_image_age_s').value)
 
-    def publish_overlay(self, publisher, rgb: np.ndarray, header: Header) -> None:
-        """Publish an RGB overlay with the header of the image it was drawn from."""
-        publisher.publish(array_to_image(rgb, 'rgb8', header))
+    def publish_overlay(self, publisher: ImagePublisher, draw: Callable[[], np.ndarray],
+                        header: Header) -> None:
+        """Publish the RGB overlay ``draw()`` returns, with the header of the image it explains.
 
-    def create_overlay_publisher(self, topic: str):
-        """Create a publisher of overlay images (reliable, depth 1: for viewers)."""
-        return self.create_publisher(Image, topic, 1)
+        It is drawn only while someone watches: drawing a 640x480 teach overlay takes longer
+        than the rest of the service call around the model.
+        """
+        if publisher.subscribed():
+            publisher.publish(draw(), 'rgb8', header)
+
+    def create_overlay_publisher(self, topic: str) -> ImagePublisher:
+        """Create the publishers of an overlay topic and its ``/compressed`` twin.
+
+        Reliable, depth 1: for viewers.
+        """
+        return ImagePublisher(self, topic, 1)
 
     @staticmethod
     def pixel_message(header: Header, pixel) -> PointStamped:
