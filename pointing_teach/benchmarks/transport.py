@@ -133,10 +133,10 @@ def _run_once(args: argparse.Namespace, reliability: str) -> str:
     if not output.startswith('published '):
         raise RuntimeError('the camera stand-in failed: %s' % (output or camera.returncode))
     published = int(output.split()[1])
-    return '%-11s %-12s %9d %9d %9.2f %8d' % (
+    return '%-11s %-12s %9d %9d %9.2f' % (
         reliability.replace('_', ' '), {ReliabilityPolicy.RELIABLE: 'reliable'}.get(
             latest.reliability, 'best effort'), published, latest.frames_received,
-        100.0 * latest.frames_received / max(1, published), latest.frames_lost)
+        100.0 * latest.frames_received / max(1, published))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -160,8 +160,8 @@ def run(args: argparse.Namespace) -> int:
     print('image_raw %dx%d bgr8 at %g fps for %g s, publisher in its own process, subscriber '
           'LatestImage (%s)' % (args.width, args.height, args.fps, args.seconds,
                                 args.subscription))
-    print('%-11s %-12s %9s %9s %9s %8s' % (
-        'publisher', 'subscription', 'published', 'delivered', '%', 'lost'))
+    print('%-11s %-12s %9s %9s %9s' % (
+        'publisher', 'subscription', 'published', 'delivered', '%'))
     print('\n'.join(rows))
     return 0
 

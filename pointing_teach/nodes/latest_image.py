@@ -27,8 +27,6 @@ from typing import List, NamedTuple, Optional
 
 import cv2
 import numpy as np
-from rclpy.event_handler import (
-    QoSMessageLostInfo, QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -107,8 +105,6 @@ class LatestImage:
         self._msg: Optional[Image] = None
         self._received: Optional[Time] = None
         self.frames_received = 0
-        self.frames_lost = 0
-        self._incompatible = ''
         self.subscription = None
         self._subscribe(reliability or ReliabilityPolicy.BEST_EFFORT)
         if reliability is None:
@@ -125,12 +121,11 @@ class LatestImage:
         """(Re)create the subscription; the old one goes after the new one is there."""
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
                          reliability=reliability, durability=DurabilityPolicy.VOLATILE)
-        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible,
-                                            message_lost=self._on_lost)
         old, self._reliability = self.subscription, reliability
+        # No QoS event callbacks: on Jazzy's MultiThreadedExecutor each one makes the spin
+        # loop wake several times per frame (2 to 5 times the CPU of the subscription alone).
         self.subscription = self._node.create_subscription(
-            Image, self._topic, self._store, qos, callback_group=self._callback_group,
-            event_callbacks=events)
+            Image, self._topic, self._store, qos, callback_group=self._callback_group)
         if old is not None:
             self._node.destroy_subscription(old)
 
@@ -144,14 +139,6 @@ class LatestImage:
             self._node.get_logger().info('%s: subscribing %s, as its publishers publish' % (
                 self.subscription.topic_name, _policy_name(wanted)))
             self._subscribe(wanted)
-
-    def _on_incompatible(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
-        with self._lock:
-            self._incompatible = str(info.last_policy_kind).split('.')[-1].lower()
-
-    def _on_lost(self, info: QoSMessageLostInfo) -> None:
-        with self._lock:
-            self.frames_lost += int(info.total_count_change)
 
     def _store(self, msg: Image) -> None:
         with self._lock:
@@ -201,18 +188,12 @@ class LatestImage:
             return ('no publisher of it is visible on ROS_DOMAIN_ID %d: is the camera (or '
                     'sim_cell) running, with the same ROS_DOMAIN_ID and '
                     'ROS_AUTOMATIC_DISCOVERY_RANGE as this node?' % domain)
-        with self._lock:
-            lost, incompatible = self.frames_lost, self._incompatible
-        causes = []
-        if incompatible:
-            causes.append('its QoS is incompatible with this subscription (%s)' % incompatible)
-        if lost:
-            causes.append('the middleware reported %d frames lost' % lost)
         if self._reliability == ReliabilityPolicy.BEST_EFFORT:
-            causes.append('a best-effort publisher loses a whole frame when one fragment is '
-                          'lost, large frames most often (publish reliable)')
+            cause = ('a best-effort publisher loses a whole frame when one fragment is lost, '
+                     'large frames most often: publish reliable, or check that the publisher '
+                     'runs with the Fast DDS profile of pointing_teach (see README)')
         else:
-            causes.append('is the camera still publishing?')
-        return '%d publisher(s) (%s) on ROS_DOMAIN_ID %d; %s' % (
+            cause = 'is the camera still publishing?'
+        return '%d publisher(s) (%s) on ROS_DOMAIN_ID %d: %s' % (
             len(policies), ', '.join(_policy_name(policy) for policy in policies), domain,
-            '; '.join(causes))
+            cause)
