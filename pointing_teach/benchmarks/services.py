@@ -18,12 +18,14 @@ The ``localizer`` and ``finder`` nodes run as processes of their own (as the lau
 them), with the same weights and precision, a temporary library and ``label`` / ``object``
 fixed so that the library holds one record. This process plays the camera (``image_raw`` at
 ``--fps``, the frame under test) and the client timing each ``teach_object`` / ``find_object``
-round trip, alternating with a call of the bare model in this process on the same frame, so
-that load from elsewhere on the machine slows both alike. The overhead is the difference of
+round trip, alternating with a call of the bare model in this process on the same frame (on a
+worker thread, as the nodes run it), so that load from elsewhere on the machine slows both
+alike. The overhead is the difference of
 the medians: what ROS, the node and the library add to the model.
 """
 
 import argparse
+from concurrent.futures import ThreadPoolExecutor
 import os
 import subprocess
 import sys
@@ -161,14 +163,20 @@ class _Client:
         self.node.destroy_node()
 
 
-def _interleaved(bare, ros, runs: int, warmup: int) -> Tuple[List[float], List[float]]:
-    """Time ``bare`` and ``ros`` alternately, so that a busy machine slows both alike."""
+def _interleaved(worker: ThreadPoolExecutor, bare, ros, runs: int,
+                 warmup: int) -> Tuple[List[float], List[float]]:
+    """Time ``bare`` (on ``worker``) and ``ros`` alternately: a busy machine slows both alike.
+
+    The nodes run the model on a thread of their executor's pool, so the bare model runs on
+    a worker thread too: on the 2-core development machine, under load, torch ran the same
+    teach 15 times slower on the main thread than on a worker thread.
+    """
     for _ in range(warmup):
-        bare()
+        worker.submit(bare).result()
         ros()
     bare_ms, ros_ms = [], []
     for _ in range(runs):
-        bare_ms += timings(bare, 1, 0)
+        bare_ms += worker.submit(timings, bare, 1, 0).result()
         ros_ms += timings(ros, 1, 0)
     return bare_ms, ros_ms
 
@@ -184,6 +192,7 @@ def _measure(args: argparse.Namespace, model) -> Dict[Tuple, Tuple[List[float], 
         processes = _start_nodes(args, os.path.join(scratch, 'objects'), scratch)
         rclpy.init()
         client = None
+        worker = ThreadPoolExecutor(max_workers=1)
         try:
             client = _Client(args.fps)
             client.wait_ready(processes)
@@ -191,13 +200,14 @@ def _measure(args: argparse.Namespace, model) -> Dict[Tuple, Tuple[List[float], 
                 feature = model.teach(exemplar).feature
                 client.show(exemplar)
                 times[size, 'teach'] = _interleaved(
-                    lambda: model.teach(exemplar), lambda: client.call('teach_object'),
+                    worker, lambda: model.teach(exemplar), lambda: client.call('teach_object'),
                     args.runs, args.warmup)
                 client.show(search)
                 times[size, 'find'] = _interleaved(
-                    lambda: model.find(search, feature), lambda: client.call('find_object'),
-                    args.runs, args.warmup)
+                    worker, lambda: model.find(search, feature),
+                    lambda: client.call('find_object'), args.runs, args.warmup)
         finally:
+            worker.shutdown()
             if client is not None:
                 client.close()
             rclpy.try_shutdown()
