@@ -27,7 +27,8 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from std_msgs.msg import String
 
-from pointing_teach.nodes.runtime import default_to_localhost, shutdown_executor
+from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
+                                          FASTDDS_PROFILE, shutdown_executor)
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -37,6 +38,23 @@ def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
     default_to_localhost()
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+
+
+def test_fast_dds_gets_the_package_profile_unless_the_user_chose(monkeypatch, tmp_path):
+    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
+                 'RMW_IMPLEMENTATION'):
+        monkeypatch.delenv(name, raising=False)
+    configure_middleware()
+    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == FASTDDS_PROFILE
+    assert '<segment_size>16777216</segment_size>' in open(FASTDDS_PROFILE).read()
+    own = str(tmp_path / 'mine.xml')
+    monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', own)
+    configure_middleware()
+    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == own
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE')
+    monkeypatch.setenv('RMW_IMPLEMENTATION', 'rmw_cyclonedds_cpp')
+    configure_middleware()
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ
 
 
 def test_a_node_that_cannot_start_exits_1_with_one_line():
