@@ -106,7 +106,7 @@ class LatestImage:
         self._received: Optional[Time] = None
         self.frames_received = 0
         self.subscription = None
-        self._subscribe(reliability or ReliabilityPolicy.BEST_EFFORT)
+        self._subscribe(ReliabilityPolicy.BEST_EFFORT if reliability is None else reliability)
         if reliability is None:
             self._match_publishers()
             node.create_timer(MATCH_PERIOD_S, self._match_publishers,

@@ -79,8 +79,8 @@ class ModelNode(Node):
                         header: Header) -> None:
         """Publish the RGB overlay ``draw()`` returns, with the header of the image it explains.
 
-        It is drawn only while someone watches: drawing a 640x480 teach overlay takes longer
-        than the rest of the service call around the model.
+        It is drawn only while someone watches: a 640x480 teach overlay costs about 20 ms of
+        CPU, a find overlay 6 ms.
         """
         if publisher.subscribed():
             publisher.publish(draw(), 'rgb8', header)

@@ -1,0 +1,49 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``benchmark transport`` and ``benchmark services`` run end to end and print their tables.
+
+Short runs: these check that the commands work, not the figures.
+"""
+
+import pathlib
+import subprocess
+import sys
+
+
+def _benchmark(*arguments: str, cwd: pathlib.Path) -> str:
+    script = pathlib.Path(sys.executable).with_name('benchmark')
+    result = subprocess.run([str(script)] + list(arguments), capture_output=True, text=True,
+                            timeout=300, cwd=cwd)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def test_transport_counts_the_frames_of_both_publisher_kinds(tmp_path):
+    out = _benchmark('transport', '--seconds', '1', '--fps', '10', '--width', '64',
+                     '--height', '48', cwd=tmp_path)
+    assert 'image_raw 64x48 bgr8 at 10 fps for 1 s' in out
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[2:]}
+    assert rows['reliable'][1:4] == ['reliable', '10', '10']
+    assert rows['best'][1:5] == ['effort', 'best', 'effort', '10']
+
+
+def test_services_times_both_calls_at_both_sizes(tmp_path):
+    # The shipped weights: teach must see the hand in the benchmark's frames.
+    out = _benchmark('services', '--runs', '2', '--warmup', '0', '--precision', 'float32',
+                     cwd=tmp_path)
+    assert 'overhead ms' in out and '(float32), 2 runs' in out
+    calls = [line.split()[:2] for line in out.splitlines()[2:]]
+    assert calls == [['158x158', 'teach'], ['158x158', 'find'], ['640x480', 'teach'],
+                     ['640x480', 'find']]
