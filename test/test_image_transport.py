@@ -174,9 +174,17 @@ def test_camera_publishes_image_raw_compressed(ros_context, executor, spin_until
     node.create_subscription(Image, 'image_raw', raw.append, _qos(RELIABLE))
     node.create_subscription(CompressedImage, 'image_raw/compressed', compressed.append,
                              _qos(RELIABLE))
-    assert spin_until(lambda: raw and compressed, timeout=15.0)
-    assert compressed[-1].format == 'bgr8; jpeg compressed bgr8'
-    jpeg = decode_compressed(compressed[-1])
-    assert jpeg.shape == image_to_array(raw[-1]).shape == (48, 64, 3)
-    assert compressed[-1].header.frame_id == 'camera_optical'
-    assert cv2.PSNR(jpeg, np.ascontiguousarray(image_to_array(raw[-1]))) > 20
+    def same_frame():  # the synthetic pattern moves: compare a frame with its own JPEG
+        stamps = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in raw}
+        for msg in compressed:
+            if (msg.header.stamp.sec, msg.header.stamp.nanosec) in stamps:
+                return msg, stamps[msg.header.stamp.sec, msg.header.stamp.nanosec]
+        return None
+
+    assert spin_until(same_frame, timeout=15.0)
+    jpeg_msg, raw_msg = same_frame()
+    assert jpeg_msg.format == 'bgr8; jpeg compressed bgr8'
+    assert jpeg_msg.header.frame_id == 'camera_optical'
+    jpeg = decode_compressed(jpeg_msg)
+    assert jpeg.shape == image_to_array(raw_msg).shape == (48, 64, 3)
+    assert cv2.PSNR(jpeg, np.ascontiguousarray(image_to_array(raw_msg))) > 20
