@@ -174,6 +174,7 @@ def test_camera_publishes_image_raw_compressed(ros_context, executor, spin_until
     node.create_subscription(Image, 'image_raw', raw.append, _qos(RELIABLE))
     node.create_subscription(CompressedImage, 'image_raw/compressed', compressed.append,
                              _qos(RELIABLE))
+
     def same_frame():  # the synthetic pattern moves: compare a frame with its own JPEG
         stamps = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in raw}
         for msg in compressed:
