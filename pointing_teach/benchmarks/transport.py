@@ -122,6 +122,9 @@ def _run_once(args: argparse.Namespace, reliability: str) -> str:
         latest = LatestImage(node, topic, reliability=fixed)
         while camera.poll() is None:
             executor.spin_once(timeout_sec=0.1)
+        deadline = time.monotonic() + 0.5  # frames received but not yet taken count too
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
         # Its last line; Fast DDS may have printed warnings before it.
         output = (camera.stdout.read().strip().splitlines() or [''])[-1]
     finally:
