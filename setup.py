@@ -42,7 +42,7 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
     package_data={PACKAGE: ['vision/weights/*', 'vision/assets/*', 'nodes/samples/*',
-                            'console/static/*']},
+                            'console/static/*', 'nodes/*.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

@@ -29,6 +29,8 @@ SUBCOMMANDS = {
     'dobot': 'pointing_teach.benchmarks.dobot',
     'library': 'pointing_teach.benchmarks.library',
     'console': 'pointing_teach.benchmarks.console',
+    'services': 'pointing_teach.benchmarks.services',
+    'transport': 'pointing_teach.benchmarks.transport',
 }
 DEFAULT = 'model'
 

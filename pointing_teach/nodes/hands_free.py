@@ -23,14 +23,15 @@ long enough, the node's own ``teach_object`` handler teaches it, exactly as a ca
 import time
 from typing import Callable
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from pointing_teach.hold_still import HoldStill
 from pointing_teach.nodes.latest_image import NoImage
+from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 
-PARAMETERS = {
+PARAMETERS: ParameterTable = {
     'auto_teach': (False, 'Teach by itself when a pointing hand holds still over the same object '
                    'for auto_teach_hold_s (once per gesture)', {}),
     'auto_teach_hold_s': (2.0, 'How long the hand must hold still before a hands-free teach, s',
@@ -54,9 +55,7 @@ class HandsFreeTeaching:
     def __init__(self, node: Node, teach: Callable[[Trigger.Request, Trigger.Response],
                                                    Trigger.Response]) -> None:
         self._node, self._teach = node, teach
-        for name, (default, description, extra) in PARAMETERS.items():
-            node.declare_parameter(name, default, ParameterDescriptor(description=description,
-                                                                      **extra))
+        declare_parameters(node, PARAMETERS)
         self._hold = HoldStill(*self._settings())
         node.create_timer(float(node.get_parameter('auto_teach_period_s').value), self._watch,
                           callback_group=node.inference_group)

@@ -32,15 +32,28 @@ import json
 from typing import Callable, List, Optional
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
 from pointing_teach.nodes.hands_free import HandsFreeTeaching
+from pointing_teach.nodes.hands_free import PARAMETERS as HANDS_FREE_PARAMETERS
 from pointing_teach.nodes.latest_image import NoImage
-from pointing_teach.nodes.model_node import ModelNode
+from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
+
+
+PARAMETERS: ParameterTable = {
+    'label': ('', 'Id under which the next teach stores the object (empty = object-N)', {}),
+    'exemplar_crop_px': (48, 'Side of the exemplar crop stored with the object, in pixels', {}),
+    'require_hand': (True, 'Refuse to teach when no pointing hand is seen (by the hand threshold '
+                     'shipped with the weights; weights without one teach from any image)', {}),
+    'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
+    'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
+}
+USAGE = NodeUsage('localizer', __doc__,
+                  {**MODEL_PARAMETERS, **PARAMETERS, **HANDS_FREE_PARAMETERS})
 
 
 class LocalizerNode(ModelNode):
@@ -48,17 +61,7 @@ class LocalizerNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('localizer', model=model, **kwargs)
-        self.declare_parameter('label', '', ParameterDescriptor(
-            description='Id under which the next teach stores the object (empty = object-N)'))
-        self.declare_parameter('exemplar_crop_px', 48, ParameterDescriptor(
-            description='Side of the exemplar crop stored with the object, in pixels'))
-        self.declare_parameter('require_hand', True, ParameterDescriptor(
-            description='Refuse to teach when no pointing hand is seen (by the hand threshold '
-                        'shipped with the weights; weights without one teach from any image)'))
-        self.declare_parameter('library_object', '', ParameterDescriptor(
-            description='Id of the object that library/forget and library/rename act on'))
-        self.declare_parameter('library_new_id', '', ParameterDescriptor(
-            description='The id that library/rename gives to library_object'))
+        declare_parameters(self, PARAMETERS)
         self._taught = self.create_publisher(PointStamped, 'taught_object', 10)
         self._overlay = self.create_overlay_publisher('localizer/attention')
         # In teach's group: the library has one writer at a time.
@@ -102,7 +105,8 @@ class LocalizerNode(ModelNode):
                 self.library.directory, error)
             return response
         self._taught.publish(self.pixel_message(image.header, result.pixel))
-        self.publish_overlay(self._overlay, draw_teach_overlay(image.rgb, result), image.header)
+        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(image.rgb, result),
+                             image.header)
         response.success = True
         response.message = '%s: taught at pixel (%.1f, %.1f), confidence %.2f' % (
             taught.id, result.pixel[0], result.pixel[1], result.confidence)
@@ -159,4 +163,4 @@ class LocalizerNode(ModelNode):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the localizer node."""
-    return run_node(LocalizerNode, args)
+    return run_node(LocalizerNode, args, USAGE)

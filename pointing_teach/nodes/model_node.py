@@ -14,20 +14,34 @@
 
 """What the localizer and the finder share: the model, the library, the latest image."""
 
+from typing import Callable
+
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from pointing_teach.library import default_library_dir, ObjectLibrary
 from pointing_teach.nodes.guard import GuardedNode
-from pointing_teach.nodes.image_codec import array_to_image
+from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
+from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
 from pointing_teach.vision.weights_io import WeightsError
+
+
+READ_ONLY = {'read_only': True}
+MODEL_PARAMETERS: ParameterTable = {
+    'weights': ('', 'Model weights file (empty = the weights shipped with the package)',
+                READ_ONLY),
+    'precision': ('auto', "The model backbone's arithmetic: auto (bfloat16 where the CPU "
+                  'computes it natively, else float32), float32 or bfloat16', READ_ONLY),
+    'library_dir': ('', 'Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
+                    'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
+    'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
+                        'refused', {}),
+}
 
 
 class ModelNode(GuardedNode):
@@ -39,18 +53,7 @@ class ModelNode(GuardedNode):
 
     def __init__(self, name: str, model=None, **kwargs) -> None:
         super().__init__(name, **kwargs)
-        fixed = {'read_only': True}
-        self.declare_parameter('weights', '', ParameterDescriptor(
-            description='Model weights file (empty = the weights shipped with the package)',
-            **fixed))
-        self.declare_parameter('precision', 'auto', ParameterDescriptor(
-            description="The model backbone's arithmetic: auto (bfloat16 where the CPU computes "
-                        'it natively, else float32), float32 or bfloat16', **fixed))
-        self.declare_parameter('library_dir', '', ParameterDescriptor(
-            description='Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
-                        'ROS_HOME defaulting to ~/.ros)', **fixed))
-        self.declare_parameter('max_image_age_s', 2.0, ParameterDescriptor(
-            description='A latest image older than this (seconds since it arrived) is refused'))
+        declare_parameters(self, MODEL_PARAMETERS)
         self.model = model if model is not None else self._load_model()
         library_dir = str(self.get_parameter('library_dir').value) or default_library_dir()
         self.library = ObjectLibrary(library_dir)
@@ -82,13 +85,22 @@ class ModelNode(GuardedNode):
                           % (self.latest.subscription.topic_name, error)) from None
         return image
 
-    def publish_overlay(self, publisher, rgb: np.ndarray, header: Header) -> None:
-        """Publish an RGB overlay with the header of the image it was drawn from."""
-        publisher.publish(array_to_image(rgb, 'rgb8', header))
+    def publish_overlay(self, publisher: ImagePublisher, draw: Callable[[], np.ndarray],
+                        header: Header) -> None:
+        """Publish the RGB overlay ``draw()`` returns, with the header of the image it explains.
 
-    def create_overlay_publisher(self, topic: str):
-        """Create a publisher of overlay images (reliable, depth 1: for viewers)."""
-        return self.create_publisher(Image, topic, 1)
+        It is drawn only while someone watches: a 640x480 teach overlay costs about 20 ms of
+        CPU, a find overlay 6 ms.
+        """
+        if publisher.subscribed():
+            publisher.publish(draw(), 'rgb8', header)
+
+    def create_overlay_publisher(self, topic: str) -> ImagePublisher:
+        """Create the publishers of an overlay topic and its ``/compressed`` twin.
+
+        Reliable, depth 1: for viewers.
+        """
+        return ImagePublisher(self, topic, 1)
 
     @staticmethod
     def pixel_message(header: Header, pixel) -> PointStamped:
