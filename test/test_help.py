@@ -29,12 +29,13 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from pointing_teach.nodes import (calibration_node, camera_node, dobot_node, finder_node,
-                                  localizer_node, sim_cell_node)
+from pointing_teach.nodes import (calibration_node, camera_node, console_node, dobot_node,
+                                  finder_node, localizer_node, sim_cell_node)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NODE_MODULES = {'camera': camera_node, 'localizer': localizer_node, 'finder': finder_node,
-                'calibration': calibration_node, 'dobot': dobot_node, 'sim_cell': sim_cell_node}
+                'calibration': calibration_node, 'dobot': dobot_node, 'sim_cell': sim_cell_node,
+                'console': console_node}
 
 
 def executables():
@@ -116,6 +117,7 @@ def test_help_lists_exactly_what_the_nodes_declare(ros_context, tiny_model, tmp_
     """The table that --help prints is the one each node declares, with its descriptions."""
     from pointing_teach.nodes.calibration_node import CalibrationNode
     from pointing_teach.nodes.camera_node import CameraNode
+    from pointing_teach.nodes.console_node import ConsoleNode
     from pointing_teach.nodes.dobot_node import DobotNode
     from pointing_teach.nodes.finder_node import FinderNode
     from pointing_teach.nodes.localizer_node import LocalizerNode
@@ -134,6 +136,8 @@ def test_help_lists_exactly_what_the_nodes_declare(ros_context, tiny_model, tmp_
             Parameter('port', value=str(tmp_path / 'no-such-port'))]),
         'sim_cell': lambda: SimCellNode(context=ros_context, parameter_overrides=[
             Parameter('emulator_link', value=str(tmp_path / 'sim_magician'))]),
+        'console': lambda: ConsoleNode(context=ros_context, parameter_overrides=[
+            Parameter('port', value=0)]),
     }
     assert set(makers) == set(NODE_MODULES)
     bare = rclpy.create_node('bare', context=ros_context)

@@ -33,10 +33,9 @@ from typing import Callable, Dict, List, Optional
 import cv2
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.subscription import Subscription
@@ -46,7 +45,9 @@ from std_srvs.srv import Trigger
 from pointing_teach.console.backend import Answer
 from pointing_teach.console.frames import FrameHub
 from pointing_teach.console.library_view import FORGET, LIST, RENAME, ServedLibrary
+from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.latest_image import to_rgb
+from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 
 # action -> (service, the node that serves it, which timeout parameter bounds the call)
@@ -70,6 +71,27 @@ MOVED_MM = 0.5
 READY_WAIT_S = 1.0      # how long a call waits for its service to appear
 
 
+READ_ONLY = {'read_only': True}
+PARAMETERS: ParameterTable = {
+    'host': ('127.0.0.1', 'Address to serve on; any other than localhost needs the token',
+             READ_ONLY),
+    'port': (8080, 'TCP port of the page (0: any free port, logged at start)',
+             {'integer_range': [IntegerRange(from_value=0, to_value=65535)], **READ_ONLY}),
+    'token': ('', 'Secret every request must carry (?token=...); empty: none on localhost, a '
+              'generated one printed at start on other addresses', READ_ONLY),
+    'jpeg_quality': (80, 'JPEG quality of the frames sent to the page (1-100)',
+                     {'integer_range': [IntegerRange(from_value=1, to_value=100)]}),
+    'state_period_s': (0.5, 'How often open pages get the cell state, s', READ_ONLY),
+    'library_period_s': (5.0, 'How often the library is listed anew while a page is open (it is '
+                         'also listed after every teach, rename and forget), s', READ_ONLY),
+    'service_timeout_s': (15.0, 'Longest wait for teach, find, calibrate and the library '
+                          'services, s', {}),
+    'motion_timeout_s': (60.0, 'Longest wait for pick and home, s', {}),
+    'stop_timeout_s': (2.0, 'Longest wait for dobot/stop and clear_alarms, s', {}),
+}
+USAGE = NodeUsage('console', __doc__, PARAMETERS)
+
+
 def encode_jpeg(msg: Image, quality: int) -> bytes:
     """Return ``msg`` (any 8-bit colour or mono encoding) as JPEG bytes."""
     ok, jpeg = cv2.imencode('.jpg', cv2.cvtColor(to_rgb(msg), cv2.COLOR_RGB2BGR),
@@ -84,28 +106,12 @@ def stamp_seconds(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-class ConsoleNode(Node):
+class ConsoleNode(GuardedNode):
     """Serve the operator's console page for the cell this node sees."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('console', **kwargs)
-        fixed = {'read_only': True}
-        declare = self._declare
-        declare('host', '127.0.0.1', 'Address to serve on; any other than localhost needs the '
-                'token', **fixed)
-        declare('port', 8080, 'TCP port of the page (0: any free port, logged at start)',
-                integer_range=[IntegerRange(from_value=0, to_value=65535)], **fixed)
-        declare('token', '', 'Secret every request must carry (?token=...); empty: none on '
-                'localhost, a generated one printed at start on other addresses', **fixed)
-        declare('jpeg_quality', 80, 'JPEG quality of the frames sent to the page (1-100)',
-                integer_range=[IntegerRange(from_value=1, to_value=100)])
-        declare('state_period_s', 0.5, 'How often open pages get the cell state, s', **fixed)
-        declare('library_period_s', 5.0, 'How often the library is listed anew while a page is '
-                'open (it is also listed after every teach, rename and forget), s', **fixed)
-        declare('service_timeout_s', 15.0, 'Longest wait for teach, find, calibrate and the '
-                'library services, s')
-        declare('motion_timeout_s', 60.0, 'Longest wait for pick and home, s')
-        declare('stop_timeout_s', 2.0, 'Longest wait for dobot/stop and clear_alarms, s')
+        declare_parameters(self, PARAMETERS)
 
         self.hub = FrameHub()
         self.library = ServedLibrary(self._call_library)
@@ -139,10 +145,6 @@ class ConsoleNode(Node):
         self.create_subscription(PointStamped, 'taught_object', self._on_taught, 10)
         self.server = self._start_server()
         self.create_timer(float(self._value('library_period_s')), self._list_while_watched)
-
-    def _declare(self, name: str, default, description: str, **descriptor) -> None:
-        self.declare_parameter(name, default, ParameterDescriptor(description=description,
-                                                                  **descriptor))
 
     def _value(self, name: str):
         return self.get_parameter(name).value
@@ -359,4 +361,4 @@ class ConsoleNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the console node."""
-    return run_node(ConsoleNode, args)
+    return run_node(ConsoleNode, args, USAGE)
