@@ -46,6 +46,7 @@ LABEL = 'benchmark-object'
 READY_TIMEOUT_S = 120.0
 CALL_TIMEOUT_S = 30.0
 SETTLE_S = 0.5
+CANDIDATE_PAIRS = 20
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,13 +61,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _frames(model) -> List[Tuple[Tuple[int, int], np.ndarray, np.ndarray]]:
-    """Return (size, exemplar, search) at the model's native size and at 640x480."""
+    """Return (size, exemplar, search) at the model's native size and at 640x480.
+
+    Each is the first test pair whose hand the model sees: a teach the localizer refuses for
+    want of a hand (a few scenes in a hundred) would time a refusal, not a teach.
+    """
     from pointing_teach.vision.data import font_generator
     from pointing_teach.vision.scenes import SceneConfig
 
     frames = []
     for size in (model.scene.image_size, CAMERA_SIZE):
-        pair = font_generator('test', SceneConfig(image_size=size)).pair(0, 0)
+        generator = font_generator('test', SceneConfig(image_size=size))
+        for index in range(CANDIDATE_PAIRS):
+            pair = generator.pair(0, index)
+            if model.teach(pair.exemplar).hand_seen:
+                break
         frames.append((size, pair.exemplar, pair.search))
     return frames
 
