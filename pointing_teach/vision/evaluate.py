@@ -17,6 +17,7 @@
 The test sets hold 1000 scene pairs drawn (seed 903) from held-out objects AND held-out hands;
 the same 1000 exemplars with search scenes lacking the target measure "the object is not here".
 Accuracy: IoU >= 0.5 between the true box and a same-size box centred on the prediction.
+``--robustness`` measures the same pairs under each condition of :mod:`.conditions` instead.
 """
 
 import argparse
@@ -30,6 +31,7 @@ import torch
 
 from pointing_teach.vision.assets import AssetError, load_hand_folder, load_object_folder
 from pointing_teach.vision.beams import circular_mean_deg
+from pointing_teach.vision.conditions import conditions
 from pointing_teach.vision.data import collate, font_generator, TEST_SAMPLES, TEST_SEED, test_pairs
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
@@ -100,6 +102,7 @@ def score(net: torch.nn.Module, info: Dict[str, Any], present: Sequence[ScenePai
     """Return the accuracies (%) of one network on the present (and absent) test pairs.
 
     ``info`` is its weights file's (:func:`load_weights`): the threshold, views and rule.
+    Without ``absent`` pairs, ``absent`` is left out.
     """
     views, rule = info['views'], finder_rule(info)
     out = predict(net, present, views, rule)
@@ -111,12 +114,51 @@ def score(net: torch.nn.Module, info: Dict[str, Any], present: Sequence[ScenePai
         located = hits(out['find_xy'], search_boxes)
         result['siamese_soft'] = percent(hits(out['find_soft_xy'], search_boxes))
         found = out['presence'] >= info['threshold']
-        rejected = predict(net, absent, views, rule)['presence'] < info['threshold']
         result.update(siamese=percent(located), present=percent(found),
-                      present_and_located=percent(found & located), absent=percent(rejected))
+                      present_and_located=percent(found & located))
+        if absent:
+            rejected = predict(net, absent, views, rule)['presence'] < info['threshold']
+            result['absent'] = percent(rejected)
     if 'hand_xy' in out:
         result['hand'] = hand_scores(out, present)
     return result
+
+
+def robustness(net: torch.nn.Module, info: Dict[str, Any], generator: SceneGenerator,
+               samples: int) -> Dict[str, Dict[str, Any]]:
+    """Return one entry per robustness condition: its label and figures (%).
+
+    ``localized`` (teach on the exemplar), ``located`` (find), ``found`` (located and judged
+    present) and, for the conditions that ask for it, ``absent_rejected`` on the absent
+    scenes under the same change; pairs 0..samples-1 of the test seed.
+    """
+    results = {}
+    for condition in conditions():
+        scenes = condition.generator(generator)
+        present = [scenes.pair(TEST_SEED, i, True, condition.change) for i in range(samples)]
+        absent = [scenes.pair(TEST_SEED, i, False, condition.change) for i in range(samples)
+                  ] if condition.absent else []
+        figures = score(net, info, present, absent)
+        results[condition.name] = {'label': condition.label,
+                                   'localized': figures['localization'],
+                                   'located': figures['siamese'],
+                                   'found': figures['present_and_located']}
+        if absent:
+            results[condition.name]['absent_rejected'] = figures['absent']
+    return results
+
+
+def robustness_table(rows: Dict[str, Dict[str, Any]]) -> str:
+    """Return the robustness results as a text table."""
+    lines = ['Robustness: the search target (or image) changed, held-out objects and hands',
+             '  %-62s %9s %8s %8s %8s' % ('condition', 'localized', 'located', 'found',
+                                          'absent')]
+    for row in rows.values():
+        absent = row.get('absent_rejected')
+        lines.append('  %-62s %8.2f%% %7.2f%% %7.2f%% %8s' % (
+            row['label'], row['localized'], row['located'], row['found'],
+            '' if absent is None else '%.2f%%' % absent))
+    return '\n'.join(lines)
 
 
 def table(results: Dict[str, Dict[str, Optional[float]]]) -> str:
@@ -153,6 +195,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
                         help="the backbones' arithmetic (default: %(default)s, bfloat16 where "
                              'the CPU computes it natively, as the nodes do)')
+    parser.add_argument('--robustness', action='store_true',
+                        help='measure the pairs under turns, sizes, light, blur and camera '
+                             'changes (--samples per condition) instead of Tables I and II')
     return parser.parse_args(argv)
 
 
@@ -166,10 +211,22 @@ def test_generator(args: argparse.Namespace, scene: SceneConfig) -> SceneGenerat
                           load_hand_folder(args.hands, args.hand_direction), scene)
 
 
+def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[str, Any]:
+    """Return what the results were measured with, for the JSON."""
+    return {'samples': samples, 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
+            'views': info['views'], 'colour_weight': info['colour_weight'],
+            'patch_weight': info['patch_weight'], 'precision': info['precision'],
+            'test_set': 'held-out objects and hands' if args.objects is None
+            else 'user folders %s, %s' % (args.objects, args.hands)}
+
+
 def run(args: argparse.Namespace) -> Dict[str, object]:
     """Evaluate the weights and the baselines; return the JSON-able results."""
     net, info = load_weights(args.weights, precision=args.precision)
     generator = test_generator(args, scene_from_dict(info['scene']))
+    if args.robustness:
+        return {'robustness': robustness(net, info, generator, args.samples),
+                'threshold': info['threshold'], **about(args, info, args.samples)}
     present = test_pairs(generator, True, args.samples)
     absent = test_pairs(generator, False, args.samples)
     mine = score(net, info, present, absent)
@@ -181,13 +238,7 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
                'hand': mine.get('hand'),
                'soft_argmax': {'localization': mine['localization_soft'],
                                'siamese': mine['siamese_soft']},
-               'samples': len(present), 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
-               'views': info['views'], 'colour_weight': info['colour_weight'],
-               'patch_weight': info['patch_weight'],
-               'precision': info['precision'],
-               'paper': PAPER,
-               'test_set': 'held-out objects and hands' if args.objects is None
-               else 'user folders %s, %s' % (args.objects, args.hands)}
+               'paper': PAPER, **about(args, info, len(present))}
     for name, (section, key) in BASELINE_RUNS.items():
         path = os.path.join(args.baselines, name, 'weights.pt')
         if os.path.isfile(path):
@@ -209,6 +260,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (AssetError, WeightsError, ValueError, OSError) as error:
         sys.stderr.write('evaluate: error: %s\n' % error)
         return 1
+    if args.json:
+        with open(args.json, 'w') as stream:
+            json.dump(results, stream, indent=1)
+    if args.robustness:
+        print(robustness_table(results['robustness']))
+        print('%d pairs per condition (%s), threshold %.3f, %s backbone, weights sha256 %s'
+              % (results['samples'], results['test_set'], results['threshold'],
+                 results['precision'], results['weights_sha256']))
+        return 0
     print(table(results))
     presence = results['presence']
     print('Object absent/present (threshold %.3f): present %.2f%% found '
@@ -226,9 +286,6 @@ def main(argv: Optional[List[str]] = None) -> int:
           'weights sha256 %s' % (results['samples'], results['test_set'], results['views'],
                                  results['colour_weight'], results['patch_weight'],
                                  results['precision'], results['weights_sha256']))
-    if args.json:
-        with open(args.json, 'w') as stream:
-            json.dump(results, stream, indent=1)
     return 0
 
 

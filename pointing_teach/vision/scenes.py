@@ -41,6 +41,11 @@ from pointing_teach.vision.assets import HandSprite, identity_key, Sprite
 Box = Tuple[float, float, float, float]
 Point = Tuple[float, float]
 Look = Tuple[float, float, float]  # (hue turn in degrees, saturation factor, value factor)
+# A change of a sprite (H, W, 4) or an image (H, W, 3), uint8, drawing from its own stream.
+SpriteChange = Callable[[np.ndarray, np.random.Generator], np.ndarray]
+# Scene changes draw from the pair's stream [seed, index, CHANGE_STREAM], apart from the scene's,
+# so a change alters what it changes and the scene's other draws only through the sprite's size.
+CHANGE_STREAM = 1
 
 
 @dataclass(frozen=True)
@@ -105,6 +110,26 @@ def recolour(rgba: np.ndarray, look: Optional[Look]) -> np.ndarray:
     hsv[:, :, 2] = np.clip(hsv[:, :, 2] * value, 0.0, 1.0)
     rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB) * 255.0 + 0.5
     return np.dstack([np.clip(rgb, 0, 255).astype(np.uint8), rgba[:, :, 3]])
+
+
+@dataclass(frozen=True)
+class SceneChange:
+    """What a pair draws differently from the fixed scenes (``evaluate --robustness``).
+
+    ``search_target`` changes the search scene's target sprite (in an absent scene, each object
+    it holds instead), ``exemplar_target`` the exemplar's target sprite and ``search_image``
+    the whole search image once drawn. The default changes nothing.
+    """
+
+    search_target: Optional[SpriteChange] = None
+    exemplar_target: Optional[SpriteChange] = None
+    search_image: Optional[SpriteChange] = None
+
+
+def changed(change: Optional[SpriteChange], values: np.ndarray,
+            rng: np.random.Generator) -> np.ndarray:
+    """Return ``change(values, rng)``, or ``values`` where there is no change."""
+    return values if change is None else change(values, rng)
 
 
 @dataclass
@@ -321,7 +346,8 @@ class SceneGenerator:
             return float(offset @ ray) < cosine * float(np.linalg.norm(offset))
         return allowed
 
-    def exemplar(self, rng: np.random.Generator) -> Optional[Tuple]:
+    def exemplar(self, rng: np.random.Generator, change: SceneChange = SceneChange(),
+                 change_rng: Optional[np.random.Generator] = None) -> Optional[Tuple]:
         """Draw an exemplar, or None if the objects did not fit.
 
         Returns (image, target index, target look, target box, fingertip, angle, hand box).
@@ -329,6 +355,7 @@ class SceneGenerator:
         c = self.config
         image = backdrop(rng, c.image_size)
         target_index, target_rgba, target_look = self.pick_objects(rng, 1, exclude='')[0]
+        target_rgba = changed(change.exemplar_target, target_rgba, change_rng)
         target_box = self.free_centre(rng, target_rgba.shape[:2], [])
         placed = None if target_box is None else self.place_hand(rng, target_box)
         if placed is None:
@@ -347,7 +374,9 @@ class SceneGenerator:
         return image, target_index, target_look, target_box, tip_xy, angle, hand_box
 
     def search(self, rng: np.random.Generator, target_index: int, target_look: Optional[Look],
-               present: bool) -> Optional[Tuple[np.ndarray, Optional[Box], Tuple[str, ...]]]:
+               present: bool, change: SceneChange = SceneChange(),
+               change_rng: Optional[np.random.Generator] = None
+               ) -> Optional[Tuple[np.ndarray, Optional[Box], Tuple[str, ...]]]:
         """Draw a search scene: (image, target box or None, object names), or None.
 
         None means the objects did not fit.
@@ -360,6 +389,7 @@ class SceneGenerator:
         if present:
             size = int(rng.integers(c.object_size_px[0], c.object_size_px[1] + 1))
             rgba = recolour(resize_longer(self.objects[target_index].rgba, size), target_look)
+            rgba = changed(change.search_target, rgba, change_rng)
             target_box = self.free_centre(rng, rgba.shape[:2], taken)
             if target_box is None:
                 return None
@@ -367,24 +397,31 @@ class SceneGenerator:
             paste_sprite(image, rgba, box_centre(target_box))
         count = int(rng.integers(c.search_distractors[0], c.search_distractors[1] + 1))
         for index, rgba, _ in self.pick_objects(rng, count, self.identities[target_index]):
+            if not present:
+                rgba = changed(change.search_target, rgba, change_rng)
             box = self.free_centre(rng, rgba.shape[:2], taken)
             if box is None:
                 return None
             taken.append(box)
             paste_sprite(image, rgba, box_centre(box))
             names.append(self.objects[index].name)
-        return image, target_box, tuple(names)
+        return changed(change.search_image, image, change_rng), target_box, tuple(names)
 
-    def pair(self, seed: int, index: int, present: bool = True) -> ScenePair:
-        """Return pair ``index`` of stream ``seed``; ``present`` puts the target in the search."""
+    def pair(self, seed: int, index: int, present: bool = True,
+             change: SceneChange = SceneChange()) -> ScenePair:
+        """Return pair ``index`` of stream ``seed``; ``present`` puts the target in the search.
+
+        ``change`` alters the pair as :class:`SceneChange` says, drawing from its own stream.
+        """
         rng = np.random.default_rng([seed, index])
+        change_rng = np.random.default_rng([seed, index, CHANGE_STREAM])
         # A crowded draw is redrawn from the same stream: still deterministic.
         for _ in range(self.config.attempts):
-            drawn = self.exemplar(rng)
+            drawn = self.exemplar(rng, change, change_rng)
             if drawn is None:
                 continue
             image, target_index, target_look, target_box, tip_xy, angle, hand_box = drawn
-            found = self.search(rng, target_index, target_look, present)
+            found = self.search(rng, target_index, target_look, present, change, change_rng)
             if found is not None:
                 break
         else:
