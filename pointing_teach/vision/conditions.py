@@ -88,7 +88,7 @@ def relit(rgba: np.ndarray, gains: Gains) -> np.ndarray:
 
 
 def contrasted(rgba: np.ndarray, factor: float) -> np.ndarray:
-    """Return the sprite with its colours' spread about their alpha-weighted mean times ``factor``."""
+    """Return the sprite with its colours moved ``factor`` times as far from their mean."""
     alpha = rgba[:, :, 3:].astype(np.float32)
     rgb = rgba[:, :, :3].astype(np.float32)
     mean = (rgb * alpha).sum((0, 1)) / max(float(alpha.sum()), 1.0)
