@@ -23,10 +23,12 @@ from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size, ModelConfig,
                                          STRIDE)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.patches import object_patches, RADIUS_PX as PATCH_RADIUS_PX
+from pointing_teach.vision.patches import (object_patches, patch_correlation,
+                                           RADIUS_PX as PATCH_RADIUS_PX)
 from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, FinderRule,
-                                         mirrored, MIRRORS, symmetric_crop, teach_views,
-                                         unmirrored)
+                                         mirrored, MIRRORS, symmetric_crop,
+                                         taught_pixels_correlation, teach_views, TURN_CROP_PX,
+                                         turned_features, TURNED_PATCH_RADIUS_PX, unmirrored)
 from pointing_teach.vision.weights_io import save_weights
 
 TINY = ModelConfig(width=0.0625, min_channels=4)
@@ -106,9 +108,85 @@ def test_weights_carry_their_matching_rule_and_older_files_read_as_one_view_with
     save_weights(older, net, SceneConfig(), 0.5, {})
     stored = torch.load(older, weights_only=True)
     del stored['views'], stored['colour_weight'], stored['patch_weight'], stored['max_scale']
+    del stored['turns']
     torch.save(stored, older)
     model = PointingModel.load(older)
     assert model.views == 1 and model.rule == FinderRule()
+
+
+def test_a_rule_with_turns_stores_a_feature_per_view_and_turn_and_the_larger_pixels(
+        tmp_path) -> None:
+    torch.manual_seed(0)
+    net = build_model(TINY).eval()
+    path = str(tmp_path / 'turns.pt')
+    rule = FinderRule(colour_weight=0.6, patch_weight=1.0, max_scale=1.36, turns=12)
+    save_weights(path, net, SceneConfig(), 0.5, {}, views=2, rule=rule)
+    model = PointingModel.load(path)
+    assert model.rule == rule and isinstance(model.rule.turns, int)
+    side = 2 * TURNED_PATCH_RADIUS_PX + 1
+    assert model.feature_dim == 2 * 12 * net.feature_dim + COLOUR_BINS ** 3 + 3 * side ** 2
+    frame = np.random.default_rng(0).integers(0, 256, (158, 158, 3), dtype=np.uint8)
+    taught = model.teach(frame)
+    assert taught.feature.shape == (model.feature_dim,)
+    found = model.find(np.rot90(frame).copy(), taught.feature)
+    assert 0.0 <= found.confidence <= 1.0
+
+
+def test_a_turn_count_must_be_a_whole_number() -> None:
+    for value in (0, 2.0, '12'):
+        with pytest.raises(ValueError, match='turns must be an integer >= 1'):
+            FinderRule(turns=value)
+
+
+def test_the_turn_table_reuses_the_turns_the_views_show() -> None:
+    torch.manual_seed(4)
+    net = build_model(TINY).eval()
+    images = torch.rand(2, 3, 158, 158)
+    with torch.inference_mode():
+        views = teach_views(net, images, 2)['feature'].view(2, 2, -1)
+        table = teach_views(net, images, 2, turns=4)['feature'].view(2, 2, 4, -1)
+    # Row (view v, turn k) is the object turned by 90 k + 180 v degrees.
+    assert torch.equal(table[:, 0, 0], views[:, 0]) and torch.equal(table[:, 1, 0], views[:, 1])
+    assert torch.equal(table[:, 0, 2], views[:, 1]) and torch.equal(table[:, 1, 2], views[:, 0])
+    assert torch.equal(table[:, 0, 1], table[:, 1, 3]) and torch.equal(table[:, 0, 3],
+                                                                       table[:, 1, 1])
+    assert not torch.allclose(table[:, 0, 1], table[:, 0, 0])
+    with pytest.raises(ValueError, match='1 or 2 views'):
+        teach_views(net, images, 4, turns=4)
+
+
+def test_a_turned_feature_is_the_networks_feature_of_the_turned_crop() -> None:
+    torch.manual_seed(5)
+    net = build_model(TINY).eval()
+    images = torch.rand(1, 3, 158, 158)
+    row, col = 15, 14  # the cell centred on pixel (77, 81)
+    point = torch.tensor([[col * STRIDE + CELL_OFFSET, row * STRIDE + CELL_OFFSET]])
+    attention = torch.zeros(1, feature_size(158), feature_size(158))
+    attention[0, row, col] = 1.0
+    half = TURN_CROP_PX // 2
+    x, y = int(point[0, 0]), int(point[0, 1])
+    crop = images[..., y - half:y + half, x - half:x + half]
+    with torch.inference_mode():
+        turned = turned_features(net, images, point, attention, torch.tensor([90.0]))
+        # Clockwise on screen: torch.rot90 by -1 over (rows, columns).
+        expected = net.backbone(torch.rot90(crop, -1, (-2, -1)))[:, :, 3, 3]
+    assert torch.allclose(turned[:, 0], expected, atol=1e-4)
+
+
+def test_the_taught_pixels_are_turned_by_the_candidates_turn() -> None:
+    image = torch.full((1, 3, 98, 98), 0.5)
+    image[0, :, 40:60, 40:45] = 0.1  # an L: a bar down the left, a foot to the right
+    image[0, :, 55:60, 40:60] = 0.1
+    patch = object_patches(image, torch.tensor([[50.0, 50.0]]), TURNED_PATCH_RADIUS_PX)
+    quarter = torch.rot90(image, -1, (-2, -1))  # the L turned clockwise about (49, 49)
+    point = torch.tensor([[[48.0, 50.0]]])
+    rule = FinderRule(patch_weight=1.0, turns=4)
+    turned = taught_pixels_correlation(quarter, point, patch, torch.tensor([[1]]), rule)
+    unturned = taught_pixels_correlation(quarter, point, patch, torch.tensor([[0]]), rule)
+    assert float(turned) == pytest.approx(1.0, abs=0.02) and float(unturned) < 0.8
+    plain = patch_correlation(image, point, object_patches(image, torch.tensor([[50.0, 50.0]])))
+    assert float(taught_pixels_correlation(image, point, patch, torch.tensor([[0]]), rule)
+                 ) == pytest.approx(float(plain), abs=1e-4)
 
 
 @pytest.mark.parametrize('field, value', [('colour_weight', -0.1), ('patch_weight', float('nan')),

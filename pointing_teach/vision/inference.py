@@ -23,9 +23,10 @@ feature_size(W)); cell (i, j) is centred on pixel (4 j + 21, 4 i + 21), see
 
 Objects must appear at the training scale (``PointingModel.scene.object_size_px``). Teach and
 find combine ``PointingModel.views`` mirrored views of each image (:mod:`.views`); a taught
-feature holds one vector per view, then the object's colour histogram (:mod:`.colours`) and its
-pixels (:mod:`.patches`), which find weighs in by the weights file's rule
-(:class:`~.views.FinderRule`).
+feature holds one vector per view and turn the rule teaches at, then the object's colour
+histogram (:mod:`.colours`) and its pixels (:mod:`.patches`), which find weighs in by the weights
+file's rule (:class:`~.views.FinderRule`). The layout depends on the weights file, and a library
+record holds the fingerprint of the file that made it.
 A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel spectra per
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
@@ -41,7 +42,6 @@ import torch
 
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.colours import BINS as COLOUR_BINS
-from pointing_teach.vision.patches import RADIUS_PX as PATCH_RADIUS_PX
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
@@ -50,7 +50,6 @@ from pointing_teach.vision.weights_io import finder_rule, load_weights, scene_fr
 
 CONFIDENCE_RADIUS_CELLS = 1.5
 COLOUR_DIM = COLOUR_BINS ** 3
-PATCH_SIDE = 2 * PATCH_RADIUS_PX + 1
 
 
 @dataclass(frozen=True)
@@ -62,7 +61,8 @@ class TeachResult:
 
     pixel: Tuple[float, float]
     confidence: float
-    feature: np.ndarray  # (views * D + 64 + 2523,) float32: f of each view, colours, pixels
+    # (views * turns * D + 64 + 3 S^2,) float32: f of each view and turn, colours, pixels
+    feature: np.ndarray
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
     attention: np.ndarray  # x_o*, combined over the views
@@ -117,8 +117,9 @@ class PointingModel:
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
-        self.network_dim = self.views * int(net.feature_dim)
-        self.feature_dim = self.network_dim + COLOUR_DIM + 3 * PATCH_SIDE ** 2
+        self.network_dim = self.views * self.rule.turns * int(net.feature_dim)
+        self.patch_side = 2 * self.rule.patch_radius_px + 1
+        self.feature_dim = self.network_dim + COLOUR_DIM + 3 * self.patch_side ** 2
         self.input_scale = {'native_size': self.scene.image_size,
                             'object_size_px': self.scene.object_size_px,
                             'hand_size_px': self.scene.hand_size_px}
@@ -133,7 +134,7 @@ class PointingModel:
         """Find the object the hand points at; return its location and feature."""
         check_image(image_rgb)
         with torch.inference_mode():
-            out = teach_views(self.net, to_tensor([image_rgb]), self.views)
+            out = teach_views(self.net, to_tensor([image_rgb]), self.views, self.rule.turns)
         attention = out['attention'][0].numpy()
         pixel = out['peak_xy'][0].numpy()
         xs, ys = (centres.numpy() for centres in cell_centres(*attention.shape))
@@ -157,10 +158,10 @@ class PointingModel:
         if feature.shape != (self.feature_dim,):
             raise ValueError('expected a feature of shape (%d,), got %s'
                              % (self.feature_dim, feature.shape))
+        side = self.patch_side
         network, colour, patch = torch.from_numpy(feature)[None].split(
-            [self.network_dim, COLOUR_DIM, 3 * PATCH_SIDE ** 2], 1)
-        taught = {'feature': network, 'colour': colour,
-                  'patch': patch.view(1, 3, PATCH_SIDE, PATCH_SIDE)}
+            [self.network_dim, COLOUR_DIM, 3 * side ** 2], 1)
+        taught = {'feature': network, 'colour': colour, 'patch': patch.view(1, 3, side, side)}
         with torch.inference_mode():
             out = find_views(self.net, to_tensor([image_rgb]), taught, self.views, self.rule)
         pixel = out['peak_xy'][0].numpy()

@@ -74,6 +74,38 @@ def sampled_squares(images: torch.Tensor, centres: torch.Tensor, half: int,
     return squares.view(batch, 3, count, side, side).transpose(1, 2)
 
 
+def turned_grid(centres: torch.Tensor, degrees: torch.Tensor, offsets: torch.Tensor
+                ) -> torch.Tensor:
+    """Return (B, N, S, S, 2): where a grid of ``offsets`` (S,) turned about centres lies.
+
+    Point (row i, column j) of grid n of image b is the image point that an image turned by
+    ``degrees[b, n]`` (clockwise on screen) about ``centres[b, n]`` (B, N, 2) shows at
+    centre + (offsets[j], offsets[i]): centre + R(-degrees) (offsets[j], offsets[i]).
+    """
+    radians = torch.deg2rad(degrees.to(offsets.dtype))[..., None, None]  # (B, N, 1, 1)
+    cos, sin = radians.cos(), radians.sin()
+    dx, dy = offsets[None, None, None, :], offsets[None, None, :, None]
+    return torch.stack([centres[..., 0, None, None] + cos * dx + sin * dy,
+                        centres[..., 1, None, None] - sin * dx + cos * dy], -1)
+
+
+def turned_squares(images: torch.Tensor, centres: torch.Tensor, degrees: torch.Tensor,
+                   side: int) -> torch.Tensor:
+    """Return (B, N, 3, S, S), S = ``side``: images seen turned by ``degrees`` about centres.
+
+    Square n of image b shows image b turned by ``degrees[b, n]`` (clockwise on screen) about
+    ``centres[b, n]`` (B, N, 2), which lies at the square's centre; sampled bilinearly.
+    """
+    batch, count = centres.shape[:2]
+    height, width = images.shape[-2:]
+    offsets = torch.arange(side, dtype=images.dtype, device=images.device) + 0.5 - side / 2.0
+    points = turned_grid(centres, degrees, offsets)
+    grid = points * torch.tensor([2.0 / width, 2.0 / height], dtype=images.dtype) - 1.0
+    squares = F.grid_sample(images, grid.view(batch, count * side, side, 2), mode='bilinear',
+                            padding_mode='border', align_corners=False)
+    return squares.view(batch, 3, count, side, side).transpose(1, 2)
+
+
 def object_patches(images: torch.Tensor, points: torch.Tensor,
                    radius_px: int = RADIUS_PX) -> torch.Tensor:
     """Return (B, 3, S, S), S = 2 radius_px + 1: the pixels of images around points (B, 2)."""

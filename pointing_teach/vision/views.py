@@ -34,6 +34,15 @@ weights). ``views`` mirrored copies run as one batch: view 0 is the image itself
   all 1 for a perfect match), and answer with the best: its location, and its score for the
   presence. With both weights 0 the answer is the highest similarity.
 
+Turns (beyond the paper; ``FinderRule.turns``): nothing in training shows the network an object
+turned between exemplar and search. With T > 1 turns, teach also computes the object's feature
+on the exemplar turned by each of 360 k / T degrees about the taught point (a crop of
+``TURN_CROP_PX`` around it, pooled under the attention turned alike; the turns that the views
+already show are theirs), and keeps the T x views table; find matches every row to its one
+backbone pass and keeps, at every cell, the turn whose similarity (averaged over the views) is
+highest; the taught pixels are turned by that turn before they are correlated. So teach costs
+about T small crops more, and find the same backbone pass.
+
 Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
 pixel, so a mirrored feature map lines up with the original cell for cell; the map size and
 the cell centres are those of the uncropped image.
@@ -47,8 +56,10 @@ import torch
 import torch.nn.functional as F
 
 from pointing_teach.vision.colours import colour_histograms, histogram_intersection
-from pointing_teach.vision.model import peak_soft_argmax, soft_argmax, spatial_softmax
-from pointing_teach.vision.patches import object_patches, patch_correlation
+from pointing_teach.vision.model import (CELL_OFFSET, peak_soft_argmax, soft_argmax,
+                                         spatial_softmax, STRIDE)
+from pointing_teach.vision.patches import (object_patches, patch_correlation, RADIUS_PX,
+                                           turned_grid, turned_squares)
 
 MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
 # Sharpness of the softmax over the averaged cosine similarity: it only shapes the
@@ -60,6 +71,12 @@ SIMILARITY_SHARPNESS = 20.0
 # the (2 CANDIDATE_SEPARATION + 1)^2 cells around it (7 x 7 cells, 28 px: about an object).
 CANDIDATES = 3
 CANDIDATE_SEPARATION = 3
+# The crop a turned exemplar is seen through: 7 x 7 cells, the centre one on the taught point,
+# whose 42 px receptive fields hold all of a 30 px object.
+TURN_CROP_PX = 66
+# Taught pixels that are turned at find are kept over a larger square, so that the turned
+# square of RADIUS_PX still has pixels in its corners (14 sqrt(2) < 20).
+TURNED_PATCH_RADIUS_PX = 20
 
 
 @dataclass(frozen=True)
@@ -67,12 +84,14 @@ class FinderRule:
     """How find scores its candidates (module docstring); a weights file's threshold holds for one.
 
     ``colour_weight`` and ``patch_weight`` weigh the taught colours and pixels in (0: not at
-    all); ``max_scale`` is the largest size ratio, either way, that the pixels are compared at.
+    all); ``max_scale`` is the largest size ratio, either way, that the pixels are compared at;
+    ``turns`` is the number of turns the object is taught at (1: as shown only).
     """
 
     colour_weight: float = 0.0
     patch_weight: float = 0.0
     max_scale: float = 1.0
+    turns: int = 1
 
     def __post_init__(self) -> None:
         for name in ('colour_weight', 'patch_weight'):
@@ -81,6 +100,17 @@ class FinderRule:
                 raise ValueError('%s must be a finite number >= 0, not %r' % (name, value))
         if not (isinstance(self.max_scale, (int, float)) and 1 <= self.max_scale < math.inf):
             raise ValueError('max_scale must be a finite number >= 1, not %r' % self.max_scale)
+        if not (isinstance(self.turns, int) and self.turns >= 1):
+            raise ValueError('turns must be an integer >= 1, not %r' % (self.turns,))
+
+    @property
+    def patch_radius_px(self) -> int:
+        """The radius of the taught pixels' square: larger where find turns it."""
+        return RADIUS_PX if self.turns == 1 else TURNED_PATCH_RADIUS_PX
+
+    def turn_degrees(self) -> torch.Tensor:
+        """Return the (turns,) angles the object is taught at, 0 first."""
+        return torch.arange(self.turns, dtype=torch.float32) * (360.0 / self.turns)
 
     @property
     def weighs_appearance(self) -> bool:
@@ -127,12 +157,42 @@ def unmirrored(maps: torch.Tensor, views: int) -> torch.Tensor:
                         for part, dims in zip(parts, MIRRORS[:views])])
 
 
-def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[str, torch.Tensor]:
+def turned_features(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
+                    attention: torch.Tensor, degrees: torch.Tensor) -> torch.Tensor:
+    """Return (B, N, D): the object's feature with images (B, 3, H, W) turned by ``degrees``.
+
+    Each turn (N,) about the taught points (B, 2) is seen through a ``TURN_CROP_PX`` crop
+    centred on the point, and its x_f is pooled under the attention (B, h, w) turned alike.
+    """
+    batch, count = points.shape[0], degrees.shape[0]
+    centres = points[:, None].expand(-1, count, -1)
+    angles = degrees[None].expand(batch, -1)
+    crops = turned_squares(images, centres, angles, TURN_CROP_PX)
+    x_f = net.backbone(crops.flatten(0, 1))  # (B * N, D, c, c)
+    cells = x_f.shape[-1]
+    # Where each crop cell's centre lies in the image, then in the attention's cell grid.
+    offsets = torch.arange(cells, dtype=images.dtype) * STRIDE + CELL_OFFSET - TURN_CROP_PX / 2
+    points = turned_grid(centres, angles, offsets)
+    height, width = attention.shape[-2:]
+    scale = torch.tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
+    grid = (points - CELL_OFFSET) / STRIDE * scale - 1.0
+    weights = F.grid_sample(attention[:, None], grid.view(batch, count * cells, cells, 2),
+                            mode='bilinear', padding_mode='zeros', align_corners=True)
+    weights = weights.view(batch * count, cells, cells)
+    weights = weights / weights.flatten(1).sum(1).clamp(min=1e-12)[:, None, None]
+    return torch.einsum('ncyx,nyx->nc', x_f, weights).view(batch, count, -1)
+
+
+def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int,
+                turns: int = 1) -> Dict[str, torch.Tensor]:
     """Return :meth:`PointingNet.teach` combined over ``views`` mirrors of images (B, 3, H, W).
 
     ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention,
-    ``feature`` is (B, views * D), ``colour`` (B, M) the colour histogram and ``patch``
-    (B, 3, S, S) the pixels at ``peak_xy``; the other maps are those of view 0.
+    ``feature`` is (B, views * turns * D): view by view, the object's feature at each of the
+    ``turns`` turns of :meth:`FinderRule.turn_degrees` (module docstring), ``colour`` (B, M)
+    the colour histogram and ``patch`` (B, 3, S, S) the pixels at ``peak_xy`` (over the larger
+    square of :attr:`FinderRule.patch_radius_px` where there are turns); the other maps are
+    those of view 0.
     """
     batch = images.shape[0]
     out = net.teach(mirrored(symmetric_crop(images), check_views(views)))
@@ -141,12 +201,39 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int) -> Dict[
     attention = spatial_softmax(unmirrored(log_attention, views).sum(0))
     combined = {key: value[:batch] for key, value in out.items()}
     peak_xy = peak_soft_argmax(attention)
+    per_view = out['feature'].view(views, batch, -1).transpose(0, 1)  # (B, views, D)
+    rule = FinderRule(turns=turns)
+    if turns > 1:
+        per_view = turn_table(net, images, peak_xy, attention, per_view, rule.turn_degrees())
     combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
-                    feature=out['feature'].view(views, batch, -1).transpose(0, 1)
-                    .reshape(batch, -1),
+                    feature=per_view.reshape(batch, -1),
                     colour=colour_histograms(images, peak_xy[:, None])[:, 0],
-                    patch=object_patches(images, peak_xy))
+                    patch=object_patches(images, peak_xy, rule.patch_radius_px))
     return combined
+
+
+def turn_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
+               attention: torch.Tensor, per_view: torch.Tensor, degrees: torch.Tensor
+               ) -> torch.Tensor:
+    """Return (B, views, T, D): view v's feature of the object turned by ``degrees`` (T,).
+
+    View v shows the image turned by 180 v degrees, so its row k is the feature at
+    degrees[k] + 180 v; the turns the views show (0, and 180 with two views) keep the views'
+    own features (B, views, D), the others come from :func:`turned_features`.
+    """
+    views = per_view.shape[1]
+    if views > 2:
+        raise ValueError('turns need views that are turns themselves: 1 or 2 views, not %d'
+                         % views)
+    wanted = (degrees[None, :] + 180.0 * torch.arange(views)[:, None]) % 360.0  # (views, T)
+    shown = 180.0 * torch.arange(views, dtype=degrees.dtype)
+    distinct = torch.unique(wanted)
+    missing = distinct[~torch.isin(distinct, shown)]
+    features = torch.cat([per_view, turned_features(net, images, points, attention, missing)],
+                         1)  # (B, views + M, D): the views' turns first
+    angles = torch.cat([shown, missing])
+    index = (wanted[..., None] == angles).float().argmax(-1)  # (views, T) into angles
+    return features[:, index]
 
 
 def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, torch.Tensor],
@@ -160,11 +247,13 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
     [0, 1] from the answer's score.
     """
     batch = images.shape[0]
+    turns = rule.turns
     x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
-    per_view = taught['feature'].view(batch, views, -1).transpose(0, 1).reshape(views * batch, -1)
-    cosine = torch.einsum('bcyx,bc->byx', F.normalize(x_f, dim=1),
-                          F.normalize(per_view, dim=1))
-    similarity = unmirrored(cosine, views).mean(0)
+    per_view = taught['feature'].view(batch, views, turns, -1).transpose(0, 1).reshape(
+        views * batch, turns, -1)
+    cosine = torch.einsum('bcyx,btc->btyx', F.normalize(x_f, dim=1),
+                          F.normalize(per_view, dim=2))
+    similarity, turn = unmirrored(cosine, views).mean(0).max(1)  # the best turn at each cell
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
     if not rule.weighs_appearance:
         peak_xy = peak_soft_argmax(attention)
@@ -179,8 +268,8 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
             scores = scores + rule.colour_weight * histogram_intersection(
                 colour_histograms(images, points), taught['colour'][:, None])
         if rule.patch_weight:
-            scores = scores + rule.patch_weight * patch_correlation(
-                images, points, taught['patch'], rule.max_scale)
+            scores = scores + rule.patch_weight * taught_pixels_correlation(
+                images, points, taught['patch'], turn.flatten(1).gather(1, cells), rule)
         best, chosen = (scores / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
         peak_xy = points[torch.arange(batch), chosen]
     return {'response': similarity, 'attention': attention,
@@ -188,9 +277,25 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
             'presence': net.presence_of(best)}
 
 
+def taught_pixels_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch.Tensor,
+                              turns: torch.Tensor, rule: FinderRule) -> torch.Tensor:
+    """Return (B, K): the taught pixels (B, 3, S, S) correlated around points (B, K, 2).
+
+    Where the rule has turns, each candidate's pixels are first turned by its turn index
+    (B, K) of :meth:`FinderRule.turn_degrees`.
+    """
+    if rule.turns == 1:
+        return patch_correlation(images, points, patches, rule.max_scale)
+    batch, count = points.shape[:2]
+    middle = torch.full((batch, count, 2), patches.shape[-1] / 2.0)
+    turned = turned_squares(patches, middle, rule.turn_degrees()[turns], 2 * RADIUS_PX + 1)
+    return patch_correlation(images.repeat_interleave(count, 0), points.view(-1, 1, 2),
+                             turned.flatten(0, 1), rule.max_scale).view(batch, count)
+
+
 def teach_then_find(net: torch.nn.Module, exemplars: torch.Tensor, searches: torch.Tensor,
                     views: int, rule: FinderRule = FinderRule()
                     ) -> Tuple[Dict[str, torch.Tensor], Dict[str, torch.Tensor]]:
     """Teach the objects of exemplars (B, 3, H, W), find them in searches; return both results."""
-    taught = teach_views(net, exemplars, views)
+    taught = teach_views(net, exemplars, views, rule.turns)
     return taught, find_views(net, searches, taught, views, rule)

@@ -17,9 +17,10 @@
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
-``colour_weight``, ``patch_weight`` and ``max_scale`` (the :class:`~.views.FinderRule` by which
-the finder weighs the taught colours and pixels in; the threshold is calibrated for it and the
-views), ``metrics`` (training and evaluation figures) and ``state_dict``.
+``colour_weight``, ``patch_weight``, ``max_scale`` and ``turns`` (the
+:class:`~.views.FinderRule` by which the finder weighs the taught colours and pixels in, and
+the turns it teaches at; the threshold is calibrated for it and the views), ``metrics``
+(training and evaluation figures) and ``state_dict``.
 """
 
 import dataclasses
@@ -66,8 +67,7 @@ def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: flo
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
                 'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
-                'views': int(views), **{name: float(value) for name, value
-                                        in dataclasses.asdict(rule).items()},
+                'views': int(views), **dataclasses.asdict(rule),
                 'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
@@ -114,7 +114,7 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
     info['precision'] = use_precision(model, precision)
     # Older files' thresholds were calibrated for one view, then without colours, then
-    # without pixels.
+    # without pixels, then without turns.
     info.setdefault('views', 1)
     for name, value in dataclasses.asdict(FinderRule()).items():
         info.setdefault(name, value)
