@@ -15,6 +15,7 @@
 """A short training run on an easy configuration, the inference API and the command lines."""
 
 import math
+import os
 import threading
 
 import numpy as np
@@ -23,7 +24,7 @@ import torch
 import torch.nn.functional as F
 
 from pointing_teach.vision import evaluate, train as train_cli
-from pointing_teach.vision.assets import HandSprite, Sprite
+from pointing_teach.vision.assets import FONT_PATH, HandSprite, Sprite
 from pointing_teach.vision.colours import colour_histograms
 from pointing_teach.vision.data import collate, to_tensor
 from pointing_teach.vision.inference import PointingModel
@@ -306,3 +307,23 @@ def test_image_saliency_scores_a_sprite_above_the_backdrop() -> None:
     assert weights[0, 10, 20] > 4 * weights[0, 25, 5]
     assert image_saliency(image, (30, 30), power=4.0)[0, 10, 20] == pytest.approx(
         float(weights[0, 10, 20]) ** 4, rel=1e-4)
+
+
+@pytest.mark.skipif(not os.path.isfile(FONT_PATH),
+                    reason='fonts-noto-color-emoji is not installed')
+def test_calibrate_rewrites_a_network_for_another_rule_and_keeps_its_metrics(
+        tmp_path, capsys) -> None:
+    source = str(tmp_path / 'source.pt')
+    torch.manual_seed(0)
+    save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {'wall_s': 12.0},
+                 views=2)
+    out = tmp_path / 'calibrated'
+    assert train_cli.main(['--calibrate', source, '--out', str(out), '--turns', '4',
+                           '--views', '1']) == 0
+    model = PointingModel.load(str(out / 'weights.pt'))
+    assert model.views == 1 and model.rule.turns == 4 and model.rule.patch_weight == 1.0
+    assert model.metrics['wall_s'] == 12.0 and 'threshold_calibration' in model.metrics
+    assert model.threshold != 0.5
+    assert train_cli.main(['--calibrate', str(tmp_path / 'missing.pt'), '--out',
+                           str(out)]) == 1
+    assert capsys.readouterr().err.endswith('not found\n')

@@ -32,6 +32,8 @@ exemplar against the batch's other search scenes, where its object is absent.
 Every ``checkpoint_every`` steps ``checkpoint.pt`` is rewritten (``--resume`` continues from it);
 the end writes ``weights.pt``, ``metrics.json`` and ``curves.png`` into ``--out``, and with
 ``--ship`` the package's shipped weights. ``--baselines`` trains the paper's baselines instead.
+``--calibrate WEIGHTS`` trains nothing: it takes that file's network and metrics, calibrates the
+threshold for the finder rule the flags name and writes the same files (no curves).
 """
 
 import argparse
@@ -57,7 +59,8 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres,
                                          STRIDE)
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
-from pointing_teach.vision.weights_io import save_weights, SHIPPED
+from pointing_teach.vision.weights_io import (load_weights, save_weights, scene_from_dict,
+                                              SHIPPED, WeightsError)
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
@@ -67,6 +70,7 @@ SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is ca
 # them too.
 SHIPPED_COLOUR_WEIGHT = 0.6
 SHIPPED_PATCH_WEIGHT = 1.0
+SHIPPED_TURNS = 1  # turns the object is taught at (views.py; docs/vision.md)
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -499,6 +503,12 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help="how much the finder weighs the taught object's pixels in, 0 for "
                              'not at all; the presence threshold is calibrated for it (default '
                              '%(default)s)')
+    parser.add_argument('--turns', type=int, default=SHIPPED_TURNS,
+                        help='turns the finder teaches each object at, 1 for as shown only; the '
+                             'presence threshold is calibrated for them (default %(default)s)')
+    parser.add_argument('--calibrate', metavar='WEIGHTS',
+                        help="train nothing: calibrate this weights file's network for the "
+                             'finder rule the flags name, and write it as a run would')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         default=[end for end, _ in defaults.curriculum],
                         help='steps with no / one exemplar distractor (default %(default)s)')
@@ -516,8 +526,9 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     """Calibrate the threshold for the matching rule, then write weights, metrics, curves."""
     model = result['model']
     threshold = 0.5
-    metrics = {'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
-               'final': result['history'][-1] if result['history'] else {}}
+    metrics = dict(result.get('metrics') or {
+        'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
+        'final': result['history'][-1] if result['history'] else {}})
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         threshold = calibrate_threshold(
@@ -532,7 +543,26 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
         save_weights(path, model, scene, threshold, metrics, views, rule)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
-    plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
+    if result['history']:
+        plot_curves(result['history'], os.path.join(out_dir, 'curves.png'))
+
+
+def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: SceneGenerator,
+              views: int, rule: FinderRule) -> int:
+    """Write ``args.calibrate``'s network, calibrated for ``views`` and ``rule``, as a run would.
+
+    Its metrics (the training run's) are kept; the threshold and its calibration are new.
+    """
+    model, info = load_weights(args.calibrate, precision='float32')
+    if scene_from_dict(info['scene']) != generator.config:
+        raise ValueError('%s was trained at another scene scale than train draws' % args.calibrate)
+    os.makedirs(args.out, exist_ok=True)
+    sys.stderr.write('calibrating %s for %d views and %s into %s\n'
+                     % (args.calibrate, views, rule, args.out))
+    finish({'model': model, 'history': [], 'metrics': info['metrics'],
+            'wall_s': info['metrics'].get('wall_s')}, model.config, train_config,
+           generator.config, generator, args.out, args.ship, views, rule)
+    return 0
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -549,7 +579,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     scene = SceneConfig()
     try:
-        rule = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio)
+        rule = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio,
+                          args.turns)
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % str(error).replace('_', '-', 1))
         return 1
@@ -569,6 +600,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         runs = [(n, BASELINES[n]) for n in args.baselines or sorted(BASELINES)]
     try:
         generator = font_generator('train', scene)
+        if args.calibrate:
+            return calibrate(args, train_config, generator, views=args.views, rule=rule)
         for name, config in runs:
             out_dir = os.path.join(args.out, name)
             os.makedirs(out_dir, exist_ok=True)
@@ -576,7 +609,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
             finish(result, config, train_config, scene, generator, out_dir,
                    args.ship and args.baselines is None, args.views, rule)
-    except (AssetError, ValueError, OSError) as error:
+    except (AssetError, ValueError, OSError, WeightsError) as error:
         sys.stderr.write('train: error: %s\n' % error)
         return 1
     except KeyboardInterrupt:
