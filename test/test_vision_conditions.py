@@ -157,7 +157,9 @@ def test_evaluate_robustness_writes_every_condition(tmp_path, capsys) -> None:
     out = tmp_path / 'robust.json'
     assert evaluate.main(['--weights', weights, '--robustness', '--samples', '4', '--objects',
                           str(objects), '--hands', str(hands), '--hand-direction', '0',
-                          '--json', str(out)]) == 0
+                          '--json', str(out), '--figure', str(tmp_path / 'robust.png')]) == 0
+    figure = cv2.imread(str(tmp_path / 'robust.png'))
+    assert figure.shape[0] > 3 * 158  # a header and one row for each of the three conditions
     results = json.loads(out.read_text())
     assert results['samples'] == 4
     rows = results['robustness']

@@ -190,7 +190,8 @@ def test_the_taught_pixels_are_turned_by_the_candidates_turn() -> None:
 
 
 @pytest.mark.parametrize('field, value', [('colour_weight', -0.1), ('patch_weight', float('nan')),
-                                          ('patch_weight', '1'), ('max_scale', 0.9)])
+                                          ('patch_weight', '1'), ('max_scale', 0.9),
+                                          ('turn_prior', -0.1)])
 def test_a_bad_finder_rule_is_refused_with_its_field(field, value) -> None:
     with pytest.raises(ValueError, match='%s must be a finite number' % field):
         FinderRule(**{field: value})
@@ -249,3 +250,20 @@ def test_pixels_move_the_answer_to_the_candidate_of_the_taught_pattern() -> None
         pixels = find_views(net, image, taught, 1, FinderRule(patch_weight=10.0))
     assert plain['peak_xy'][0].tolist() == pytest.approx([30.0, 30.0], abs=8.0)
     assert pixels['peak_xy'][0].tolist() == pytest.approx([120.0, 30.0], abs=8.0)
+
+
+def test_a_turned_row_must_beat_the_taught_one_by_the_turn_prior() -> None:
+    torch.manual_seed(6)
+    net = build_model(TINY).eval()
+    image = torch.rand(1, 3, 98, 118)
+    with torch.inference_mode():
+        maps = net.backbone(symmetric_crop(image))
+        rows = torch.stack([maps[0, :, 2, 3], maps[0, :, 8, 10]])  # as taught, half turned
+        taught = {'feature': rows.reshape(1, -1)}
+        found = find_views(net, image, taught, 1, FinderRule(turns=2, turn_prior=0.3))
+        plain = find_views(net, image, {'feature': rows[:1]}, 1)
+    response = found['response'][0]
+    assert float(response[2, 3]) == pytest.approx(1.0, abs=1e-5)
+    # The half-turned row's own cell scores 1 - 0.3 unless the taught row does better there.
+    expected = max(float(plain['response'][0, 8, 10]), 0.7)
+    assert float(response[8, 10]) == pytest.approx(expected, abs=1e-5)

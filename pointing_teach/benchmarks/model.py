@@ -78,9 +78,10 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d, %d views, %s), %d torch threads, %d runs'
+    print('vision model %s (width %g, D=%d, %d views, %d turns, %s), %d torch threads, %d runs'
           % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
-             model.views, model.precision, torch.get_num_threads(), args.runs))
+             model.views, model.rule.turns, model.precision, torch.get_num_threads(),
+             args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))
     return 0

@@ -46,6 +46,8 @@ PAPER = {'localization': {'fc': 11.72, 'conv': 41.41, 'proposed': 96.88},
 BASELINE_RUNS = {'fc': ('localization', 'fc'), 'conv': ('localization', 'conv'),
                  'siamese_without_modulation': ('siamese', 'without_modulation')}
 FIGURE_SAMPLES = 3
+# The robustness figure shows the first test pair of each of these conditions.
+FIGURE_CONDITIONS = ('turned_90', 'scaled_0.6', 'everything')
 
 
 def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
@@ -186,7 +188,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                              '(default %(default)s; missing ones are reported as not run)')
     parser.add_argument('--samples', type=int, default=TEST_SAMPLES)
     parser.add_argument('--json', help='write the results as JSON to this path')
-    parser.add_argument('--figure', help='write the sample-prediction PNG to this path')
+    parser.add_argument('--figure', help='write the sample-prediction PNG to this path (with '
+                                         '--robustness: a turned, a rescaled and an '
+                                         '"all at once" pair)')
     parser.add_argument('--objects', help='folder of RGBA PNG objects to test on instead')
     parser.add_argument('--hands', help='folder of RGBA PNG pointing hands (with --objects)')
     parser.add_argument('--hand-direction', type=float,
@@ -225,6 +229,11 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
     net, info = load_weights(args.weights, precision=args.precision)
     generator = test_generator(args, scene_from_dict(info['scene']))
     if args.robustness:
+        if args.figure:
+            chosen = [c for c in conditions() if c.name in FIGURE_CONDITIONS]
+            write_png(args.figure, sample_figure(
+                net, [c.generator(generator).pair(TEST_SEED, 0, True, c.change) for c in chosen],
+                info['views'], finder_rule(info)))
         return {'robustness': robustness(net, info, generator, args.samples),
                 'threshold': info['threshold'], **about(args, info, args.samples)}
     present = test_pairs(generator, True, args.samples)

@@ -71,6 +71,7 @@ SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is ca
 SHIPPED_COLOUR_WEIGHT = 0.6
 SHIPPED_PATCH_WEIGHT = 1.0
 SHIPPED_TURNS = 1  # turns the object is taught at (views.py; docs/vision.md)
+SHIPPED_TURN_PRIOR = 0.0  # what a half turn costs against the object as taught
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -506,6 +507,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--turns', type=int, default=SHIPPED_TURNS,
                         help='turns the finder teaches each object at, 1 for as shown only; the '
                              'presence threshold is calibrated for them (default %(default)s)')
+    parser.add_argument('--turn-prior', type=float, default=SHIPPED_TURN_PRIOR,
+                        help="what a half turn costs in the finder's similarity against the "
+                             'object as taught (default %(default)s)')
     parser.add_argument('--calibrate', metavar='WEIGHTS',
                         help="train nothing: calibrate this weights file's network for the "
                              'finder rule the flags name, and write it as a run would')
@@ -580,7 +584,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     scene = SceneConfig()
     try:
         rule = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio,
-                          args.turns)
+                          args.turns, args.turn_prior)
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % str(error).replace('_', '-', 1))
         return 1

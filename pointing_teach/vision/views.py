@@ -39,8 +39,10 @@ turned between exemplar and search. With T > 1 turns, teach also computes the ob
 on the exemplar turned by each of 360 k / T degrees about the taught point (a crop of
 ``TURN_CROP_PX`` around it, pooled under the attention turned alike; the turns that the views
 already show are theirs), and keeps the T x views table; find matches every row to its one
-backbone pass and keeps, at every cell, the turn whose similarity (averaged over the views) is
-highest; the taught pixels are turned by that turn before they are correlated. So teach costs
+backbone pass and keeps, at every cell, the turn whose similarity (averaged over the views),
+less ``turn_prior`` (1 - cos turn) / 2, is highest: a turned view of the object must beat the
+object as taught by that margin, so that more chances for a distractor cost less. The taught
+pixels are turned by the winning turn before they are correlated. So teach costs
 about T small crops more, and find the same backbone pass.
 
 Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
@@ -85,16 +87,18 @@ class FinderRule:
 
     ``colour_weight`` and ``patch_weight`` weigh the taught colours and pixels in (0: not at
     all); ``max_scale`` is the largest size ratio, either way, that the pixels are compared at;
-    ``turns`` is the number of turns the object is taught at (1: as shown only).
+    ``turns`` is the number of turns the object is taught at (1: as shown only) and
+    ``turn_prior`` what a half turn costs against the turn as taught (module docstring).
     """
 
     colour_weight: float = 0.0
     patch_weight: float = 0.0
     max_scale: float = 1.0
     turns: int = 1
+    turn_prior: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ('colour_weight', 'patch_weight'):
+        for name in ('colour_weight', 'patch_weight', 'turn_prior'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError('%s must be a finite number >= 0, not %r' % (name, value))
@@ -253,7 +257,8 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
         views * batch, turns, -1)
     cosine = torch.einsum('bcyx,btc->btyx', F.normalize(x_f, dim=1),
                           F.normalize(per_view, dim=2))
-    similarity, turn = unmirrored(cosine, views).mean(0).max(1)  # the best turn at each cell
+    prior = rule.turn_prior * (1.0 - torch.cos(torch.deg2rad(rule.turn_degrees()))) / 2.0
+    similarity, turn = (unmirrored(cosine, views).mean(0) - prior[:, None, None]).max(1)
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
     if not rule.weighs_appearance:
         peak_xy = peak_soft_argmax(attention)

@@ -17,7 +17,7 @@
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
-``colour_weight``, ``patch_weight``, ``max_scale`` and ``turns`` (the
+``colour_weight``, ``patch_weight``, ``max_scale``, ``turns`` and ``turn_prior`` (the
 :class:`~.views.FinderRule` by which the finder weighs the taught colours and pixels in, and
 the turns it teaches at; the threshold is calibrated for it and the views), ``metrics``
 (training and evaluation figures) and ``state_dict``.
