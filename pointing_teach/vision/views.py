@@ -176,10 +176,10 @@ def turned_features(net: torch.nn.Module, images: torch.Tensor, points: torch.Te
     cells = x_f.shape[-1]
     # Where each crop cell's centre lies in the image, then in the attention's cell grid.
     offsets = torch.arange(cells, dtype=images.dtype) * STRIDE + CELL_OFFSET - TURN_CROP_PX / 2
-    points = turned_grid(centres, angles, offsets)
+    cell_points = turned_grid(centres, angles, offsets)
     height, width = attention.shape[-2:]
     scale = torch.tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
-    grid = (points - CELL_OFFSET) / STRIDE * scale - 1.0
+    grid = (cell_points - CELL_OFFSET) / STRIDE * scale - 1.0
     weights = F.grid_sample(attention[:, None], grid.view(batch, count * cells, cells, 2),
                             mode='bilinear', padding_mode='zeros', align_corners=True)
     weights = weights.view(batch * count, cells, cells)
