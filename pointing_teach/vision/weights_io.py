@@ -17,9 +17,10 @@
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
-``colour_weight``, ``patch_weight`` and ``max_scale`` (the :class:`~.views.FinderRule` by which
-the finder weighs the taught colours and pixels in; the threshold is calibrated for it and the
-views), ``hand_threshold`` (the hand-presence score below which teach sees no pointing hand,
+``colour_weight``, ``patch_weight``, ``max_scale``, ``turns`` and ``turn_prior`` (the
+:class:`~.views.FinderRule` by which the finder weighs the taught colours and pixels in, and
+the turns it teaches at; the threshold is calibrated for it and the views), ``hand_threshold``
+(the hand-presence score below which teach sees no pointing hand,
 :mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
 ``metrics`` (training and evaluation figures) and ``state_dict``.
 """
@@ -70,8 +71,7 @@ def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: flo
     hand = {} if hand_threshold is None else {'hand_threshold': float(hand_threshold)}
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
                 'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
-                'views': int(views), **{name: float(value) for name, value
-                                        in dataclasses.asdict(rule).items()},
+                'views': int(views), **dataclasses.asdict(rule),
                 **hand, 'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
@@ -118,7 +118,7 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
     info['precision'] = use_precision(model, precision)
     # Older files' thresholds were calibrated for one view, then without colours, then
-    # without pixels.
+    # without pixels, then without turns.
     info.setdefault('views', 1)
     for name, value in dataclasses.asdict(FinderRule()).items():
         info.setdefault(name, value)
