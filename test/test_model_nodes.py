@@ -191,10 +191,13 @@ def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, c
                 confidence_threshold=0.0)
     cell.show(scene)
     assert cell.call('teach_object').success
+    assert cell.finder._track_timer.is_canceled()  # no idle ticks while not tracking
     cell.finder.set_parameters([Parameter('track', value=True)])
     for _ in range(3):
         cell.show(scene)
     assert spin_until(lambda: len(cell.received['object_pixel']) >= 2, timeout=10.0)
+    cell.finder.set_parameters([Parameter('track', value=False)])
+    assert cell.finder._track_timer.is_canceled()
 
 
 def test_the_precision_parameter_sets_the_backbone_arithmetic(ros_context, tmp_path):

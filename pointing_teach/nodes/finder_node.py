@@ -18,6 +18,7 @@ from typing import List, Optional
 
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import FloatingPointRange
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, TaughtObject
@@ -51,7 +52,22 @@ class FinderNode(ModelNode):
         self.create_service(Trigger, 'find_object', self._find_service,
                             callback_group=self.inference_group)
         self._tracked_frame = None
-        self.create_timer(1.0 / 30.0, self._track, callback_group=self.inference_group)
+        # Ticking only while tracking: each idle tick of a multithreaded executor costs CPU.
+        self._track_timer = self.create_timer(1.0 / 30.0, self._track,
+                                              callback_group=self.inference_group)
+        self._follow_track(bool(self.get_parameter('track').value))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+
+    def _follow_track(self, track: bool) -> None:
+        if track:
+            self._track_timer.reset()
+        else:
+            self._track_timer.cancel()
+
+    def _on_parameters_set(self, parameters: List[Parameter]) -> None:
+        for parameter in parameters:
+            if parameter.name == 'track':
+                self._follow_track(bool(parameter.value))
 
     def _target(self) -> TaughtObject:
         object_id = str(self.get_parameter('object').value).strip()
@@ -94,8 +110,6 @@ class FinderNode(ModelNode):
         return response
 
     def _track(self) -> None:
-        if not self.get_parameter('track').value:
-            return
         arrived = self.latest.received_at
         if arrived is None or arrived == self._tracked_frame:
             return
