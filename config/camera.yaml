@@ -11,3 +11,7 @@ camera:
     reliability: reliable    # best_effort for lossy links
     publish_compressed: false   # true: also image_raw/compressed (JPEG) for viewers
     open_retry_s: 5.0
+    camera_name: camera
+    # The YAML camera_calibration writes (camera_info_manager's format), published on camera_info
+    # with each frame at exactly its image size; empty publishes no camera_info.
+    camera_info_url: ''      # e.g. file://${ROS_HOME}/camera_info/${NAME}.yaml

@@ -14,6 +14,7 @@
 
 """The camera node over rclpy: what it publishes is what the source holds."""
 
+import dataclasses
 import threading
 import time
 
@@ -23,8 +24,10 @@ import pytest
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
+from pointing_teach import camera_info
+from pointing_teach.camera_info import CameraCalibration
 from pointing_teach.capture import FrameSource
 from pointing_teach.nodes import camera_node
 from pointing_teach.nodes.camera_node import CameraNode
@@ -185,3 +188,81 @@ def test_the_source_is_never_released_under_a_read(monkeypatch, ros_context):
     spinner.shutdown()
     thread.join(5.0)
     assert not device.closed_during_read
+
+
+# A webcam's calibration at the synthetic pattern's size, with distortion and a rectified P.
+WEBCAM = CameraCalibration(
+    width=64, height=48, camera_name='webcam', k=(61.25, 0, 32.125, 0, 61.5, 23.75, 0, 0, 1),
+    distortion_model='plumb_bob', d=(-0.31, 0.095, 0.0012, -0.0008, 0.0),
+    r=(1, 0, 0, 0, 1, 0, 0, 0, 1), p=(54.0, 0, 32.25, 0, 0, 57.5, 23.5, 0, 0, 0, 1, 0))
+
+
+def _info_receiver(ros_context, executor):
+    """Return the (image, camera_info) lists a subscriber node fills."""
+    import rclpy
+
+    node = rclpy.create_node('info_receiver', context=ros_context)
+    images, infos = [], []
+    node.create_subscription(Image, 'image_raw', images.append, 10)
+    node.create_subscription(CameraInfo, 'camera_info', infos.append, 10)
+    executor.add_node(node)
+    return images, infos
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+def test_a_calibration_file_is_published_with_each_frame(tmp_path, monkeypatch, ros_context,
+                                                         executor, spin_until):
+    monkeypatch.setenv('ROS_HOME', str(tmp_path))
+    camera_info.save(WEBCAM, tmp_path / 'camera_info' / 'webcam.yaml')
+    images, infos = _info_receiver(ros_context, executor)
+    _camera(ros_context, executor, source='synthetic', width=64, height=48, fps=50.0,
+            camera_name='webcam', frame_id='top_camera',
+            camera_info_url='file://${ROS_HOME}/camera_info/${NAME}.yaml')
+    assert spin_until(lambda: len(infos) >= 3 and len(images) >= 3, timeout=15.0)
+    image_stamps = {_stamp(msg) for msg in images}
+    for info in infos:
+        assert _stamp(info) in image_stamps, 'a camera_info whose stamp no frame has'
+        assert info.header.frame_id == 'top_camera'
+        assert (info.width, info.height, info.distortion_model) == (64, 48, 'plumb_bob')
+        assert tuple(info.k) == WEBCAM.k and tuple(info.d) == WEBCAM.d
+        assert tuple(info.r) == WEBCAM.r and tuple(info.p) == WEBCAM.p
+
+
+def test_without_a_calibration_no_camera_info_is_published(ros_context, executor, spin_until):
+    images, infos = _info_receiver(ros_context, executor)
+    camera = _camera(ros_context, executor, source='synthetic', width=64, height=48, fps=50.0)
+    assert spin_until(lambda: len(images) >= 3, timeout=15.0)
+    assert infos == []
+    assert camera.get_publishers_info_by_topic('camera_info') == []
+
+
+def test_a_calibration_of_another_size_is_refused_once(tmp_path, ros_context, executor,
+                                                       spin_until):
+    path = tmp_path / 'webcam.yaml'
+    camera_info.save(dataclasses.replace(WEBCAM, width=640, height=480), path)
+    images, infos = _info_receiver(ros_context, executor)
+    camera = _camera(ros_context, executor, source='synthetic', width=64, height=48, fps=50.0,
+                     camera_info_url=str(path))
+    assert spin_until(lambda: len(images) >= 3, timeout=15.0)
+    assert infos == [] and camera.frames_published >= 3
+
+
+@pytest.mark.parametrize('text,message', [
+    ('image_width: [640\n', 'webcam.yaml: not valid YAML at line 2'),
+    (camera_info.dump(WEBCAM).replace('plumb_bob', 'fisheye'),
+     "distortion_model 'fisheye' is not one of"),
+    (None, 'cannot read .*webcam.yaml: No such file'),
+])
+def test_a_bad_calibration_file_stops_the_node_with_one_line(tmp_path, ros_context, text,
+                                                             message):
+    path = tmp_path / 'webcam.yaml'
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(StartupError, match=message) as raised:
+        CameraNode(context=ros_context, parameter_overrides=[
+            Parameter('source', value='synthetic'),
+            Parameter('camera_info_url', value='file://' + str(path))])
+    assert str(raised.value).startswith('camera_info_url: ') and '\n' not in str(raised.value)

@@ -16,15 +16,19 @@
 
 import threading
 import time
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import cv2
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Header
 
+from pointing_teach import camera_info
+from pointing_teach.camera_info import CameraCalibration
 from pointing_teach.capture import open_source, resize, SourceError
+from pointing_teach.nodes.camera_info_message import to_camera_info
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
@@ -54,6 +58,11 @@ PARAMETERS: ParameterTable = {
                            'while subscribed', READ_ONLY),
     'open_retry_s': (5.0, 'How long to keep retrying to open a device before giving up, s',
                      READ_ONLY),
+    'camera_name': ('camera', 'Name of the camera, ${NAME} in camera_info_url', READ_ONLY),
+    'camera_info_url': ('', 'Calibration published on camera_info: the YAML that '
+                        'camera_calibration writes, a file:// URL or a path, ${ROS_HOME} and '
+                        '${NAME} expanded (e.g. file://${ROS_HOME}/camera_info/${NAME}.yaml); '
+                        'empty = publish no camera_info', READ_ONLY),
 }
 USAGE = NodeUsage('camera', __doc__, PARAMETERS)
 
@@ -83,6 +92,7 @@ class CameraNode(GuardedNode):
         if not fps > 0:
             raise StartupError('fps must be positive, not %r' % fps)
         self._encoding = encoding
+        self._calibration = self._load_calibration()
         self._size = (self.get_parameter('width').value, self.get_parameter('height').value)
         try:
             self._source = open_source(
@@ -98,6 +108,8 @@ class CameraNode(GuardedNode):
                          reliability=RELIABILITY[reliability])
         self._publisher = ImagePublisher(self, 'image_raw', qos,
                                          compressed=self.get_parameter('publish_compressed').value)
+        self._info_publisher = (self.create_publisher(CameraInfo, 'camera_info', qos)
+                                if self._calibration is not None else None)
         # The timer's read and destroy_node's release never overlap: OpenCV aborts the process
         # when a capture is released under a read.
         self._source_lock = threading.Lock()
@@ -109,6 +121,36 @@ class CameraNode(GuardedNode):
         self._next_reopen = 0.0
         self.get_logger().info('publishing %s on %s at %.1f Hz' % (
             self._source.description, self._publisher.topic_name, fps))
+
+    def _load_calibration(self) -> Optional[CameraCalibration]:
+        """Return the calibration camera_info_url names, or None (said once) without one."""
+        url = self._string('camera_info_url')
+        if not url:
+            self.get_logger().info(
+                'no camera_info_url: publishing no camera_info (calibrate the camera and set '
+                'camera_info_url to the YAML it writes)')
+            return None
+        try:
+            return camera_info.load(camera_info.resolve_url(url, self._string('camera_name')))
+        except camera_info.CameraInfoError as error:
+            raise StartupError('camera_info_url: %s' % error) from None
+
+    def _publish_camera_info(self, frame_size: Tuple[int, int], header: Header) -> None:
+        """Publish the calibration with the frame's header, if it was made at the frame's size.
+
+        A calibration of another size would put every ray in the wrong place: camera_info_manager
+        does not scale one, and neither does this node.
+        """
+        calibration = self._calibration
+        if frame_size != (calibration.width, calibration.height):
+            self.get_logger().error(
+                'the calibration in camera_info_url is for %dx%d frames but the camera '
+                'publishes %dx%d: publishing no camera_info (set width and height to the '
+                "calibration's size, or calibrate at this one)" % (
+                    calibration.width, calibration.height, *frame_size))
+            self._calibration = None
+            return
+        self._info_publisher.publish(to_camera_info(calibration, header))
 
     def _string(self, name: str) -> str:
         return str(self.get_parameter(name).value)
@@ -147,8 +189,10 @@ class CameraNode(GuardedNode):
         frame = resize(frame, *self._size)
         if self._encoding == 'rgb8':
             frame = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
-        self._publisher.publish(frame, self._encoding,
-                                Header(stamp=stamp, frame_id=self._string('frame_id')))
+        header = Header(stamp=stamp, frame_id=self._string('frame_id'))
+        self._publisher.publish(frame, self._encoding, header)
+        if self._calibration is not None:
+            self._publish_camera_info((frame.shape[1], frame.shape[0]), header)
         self.frames_published += 1
 
     def _recover(self) -> None:
