@@ -18,11 +18,12 @@ import json
 import os
 import stat
 
+import cv2
 import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.sim_cell_node import SimCellNode
@@ -92,6 +93,28 @@ def test_board_and_truth(sim, client, spin_until, call):
     assert truth['board_shown'] and len(truth['objects']) == len(sim.world.names())
     assert call(client, 'sim/show_board', False).success
     assert not sim.world.board_shown
+
+
+def test_camera_info_is_the_true_camera_with_each_frame(sim, client, spin_until):
+    infos = []
+    client.create_subscription(CameraInfo, 'camera_info', infos.append, 10)
+    assert spin_until(lambda: len(infos) >= 3 and len(client.images) >= 3, timeout=10.0)
+    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in client.images}
+    info = infos[-1]
+    assert (info.header.stamp.sec, info.header.stamp.nanosec) in stamps
+    assert info.header.frame_id == 'camera_optical'
+    assert (info.width, info.height, info.distortion_model) == (640, 480, 'plumb_bob')
+    # Table points across the view, projected through camera_info's K and D, land where the
+    # simulated camera draws them (half a pixel apart: camera_info's pixel centres are integers).
+    camera = sim.world.camera
+    rotation, translation = camera.robot_to_camera()
+    table = np.array([[x, y, camera.table_z_mm] for x in (130.0, 250.0, 360.0)
+                      for y in (-180.0, 0.0, 150.0)])
+    projected, _ = cv2.projectPoints(table, cv2.Rodrigues(rotation)[0], translation,
+                                     np.reshape(info.k, (3, 3)), np.array(info.d))
+    drawn = np.array([camera.robot_to_pixel(x, y) for x, y, _ in table]) - 0.5
+    np.testing.assert_allclose(projected.reshape(-1, 2), drawn, atol=1e-6)
+    np.testing.assert_allclose(np.reshape(info.p, (3, 4))[:, :3], np.reshape(info.k, (3, 3)))
 
 
 def test_bad_split_is_refused(ros_context, tmp_path):

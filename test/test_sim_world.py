@@ -251,3 +251,17 @@ def test_the_emulated_arm_picks_and_places_through_the_world(sprites):
     assert np.allclose(world.position_mm(target), (200.0, 120.0), atol=0.1)
     world.render()  # follows the arm, now back at its start pose, with nothing on the cup
     assert np.allclose(world.tool_pose[:3], emulator.pose[:3])
+
+
+@pytest.mark.parametrize('camera', [VirtualCamera(), VirtualCamera(
+    size=(800, 600), centre_mm=(230.0, 40.0), px_per_mm=2.0, distance_mm=450.0, tilt_deg=30.0)])
+def test_the_calibration_projects_as_the_camera_draws(camera):
+    calibration = camera.calibration()
+    intrinsics = np.reshape(calibration.k, (3, 3))
+    rotation, translation = camera.robot_to_camera()
+    for x, y in [(150.0, -120.0), (230.0, 40.0), (330.0, 160.0)]:
+        point = intrinsics @ (rotation @ [x, y, camera.table_z_mm] + translation)
+        # camera_info's pixel centres are at integers, the cell's at +0.5.
+        np.testing.assert_allclose(point[:2] / point[2] + 0.5, camera.robot_to_pixel(x, y),
+                                   atol=1e-9)
+    assert (calibration.width, calibration.height) == camera.size

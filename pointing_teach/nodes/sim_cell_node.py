@@ -14,9 +14,10 @@
 
 """The ``sim_cell`` node: a simulated top-down camera and an emulated Magician sharing one world.
 
-It replaces both pieces of hardware: ``image_raw`` shows the simulated table, and the emulated
-arm's pty (symlinked at ``emulator_link``) is what the ``dobot`` node opens as its port. When the
-emulated cup switches on over an object the object is attached and moves with the tool.
+It replaces both pieces of hardware: ``image_raw`` shows the simulated table, ``camera_info``
+beside it the simulated camera's true intrinsics, and the emulated arm's pty (symlinked at
+``emulator_link``) is what the ``dobot`` node opens as its port. When the emulated cup switches
+on over an object the object is attached and moves with the tool.
 """
 
 import json
@@ -25,10 +26,11 @@ from typing import List, Optional
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.library import ros_home
+from pointing_teach.nodes.camera_info_message import to_camera_info
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
@@ -85,6 +87,8 @@ class SimCellNode(GuardedNode):
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
                          reliability=ReliabilityPolicy.RELIABLE)
         self._publisher = self.create_publisher(Image, 'image_raw', qos)
+        self._info_publisher = self.create_publisher(CameraInfo, 'camera_info', qos)
+        self._calibration = self.world.camera.calibration()
         group = MutuallyExclusiveCallbackGroup()
         self.create_timer(1.0 / float(self.get_parameter('fps').value), self._publish,
                           callback_group=group)
@@ -113,6 +117,7 @@ class SimCellNode(GuardedNode):
         msg.header.stamp = stamp
         msg.header.frame_id = self._frame_id
         self._publisher.publish(msg)
+        self._info_publisher.publish(to_camera_info(self._calibration, msg.header))
 
     def _point_at(self, request: Trigger.Request, response: Trigger.Response):
         try:

@@ -29,6 +29,7 @@ from typing import Tuple
 import cv2
 import numpy as np
 
+from pointing_teach.camera_info import CameraCalibration
 from pointing_teach.robot.calibration import (apply_homography, BoardPose, BoardSpec,
                                               render_chessboard)
 
@@ -51,12 +52,15 @@ class VirtualCamera:
     tilt_deg: float = 6.0
     table_z_mm: float = -40.0
 
-    def robot_to_pixel_matrix(self) -> np.ndarray:
-        """Return the 3x3 homography from table-plane robot (x, y) mm to pixels (u, v)."""
-        width, height = self.size
-        focal = self.px_per_mm * self.distance_mm
-        intrinsics = np.array([[focal, 0, width / 2], [0, focal, height / 2],
-                               [0, 0, 1]])
+    def focal_px(self) -> float:
+        """Return the focal length in pixels: ``px_per_mm`` at ``distance_mm``."""
+        return self.px_per_mm * self.distance_mm
+
+    def robot_to_camera(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Return (rotation, translation): a robot point p is rotation @ p + translation.
+
+        The camera frame is ROS's optical frame (x right, y down, z forward).
+        """
         # Rows: the camera's x (image right = robot -y), y (image down = robot -x) and optical
         # axis (down = robot -z), expressed in robot axes; then the tilt about the camera's x.
         straight_down = np.array([[0, -1, 0], [-1, 0, 0], [0, 0, -1]], np.float64)
@@ -66,9 +70,26 @@ class VirtualCamera:
         rotation = about_x @ straight_down
         aim = np.array([self.centre_mm[0], self.centre_mm[1], self.table_z_mm])
         position = aim - self.distance_mm * rotation[2]
-        # A table point (x, y, z_table) in camera coordinates is rotation @ (p - position).
-        translation = rotation @ (np.array([0, 0, self.table_z_mm]) - position)
-        matrix = intrinsics @ np.column_stack([rotation[:, 0], rotation[:, 1], translation])
+        return rotation, -rotation @ position
+
+    def calibration(self, camera_name: str = 'sim_camera') -> CameraCalibration:
+        """Return the camera's true intrinsics as camera_info holds them (no distortion).
+
+        CameraInfo puts pixel centres at integers, the cell at +0.5: its principal point is
+        half a pixel up and left of the image centre the cell's homography uses.
+        """
+        return CameraCalibration.ideal(*self.size, self.focal_px(), camera_name=camera_name)
+
+    def robot_to_pixel_matrix(self) -> np.ndarray:
+        """Return the 3x3 homography from table-plane robot (x, y) mm to pixels (u, v)."""
+        width, height = self.size
+        focal = self.focal_px()
+        intrinsics = np.array([[focal, 0, width / 2], [0, focal, height / 2],
+                               [0, 0, 1]])
+        rotation, translation = self.robot_to_camera()
+        # A table point (x, y, z_table) is x * column 0 + y * column 1 + z_table * column 2.
+        offset = translation + self.table_z_mm * rotation[:, 2]
+        matrix = intrinsics @ np.column_stack([rotation[:, 0], rotation[:, 1], offset])
         return matrix / matrix[2, 2]
 
     def pixel_to_robot_matrix(self) -> np.ndarray:
