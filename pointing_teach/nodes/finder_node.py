@@ -130,4 +130,4 @@ def distinguishing_digits(value: float, other: float, fewest: int = 2, most: int
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the finder node."""
-    return run_node(FinderNode, args, USAGE)
+    return run_node(FinderNode, args, USAGE, one_at_a_time=True)

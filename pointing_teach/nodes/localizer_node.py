@@ -163,4 +163,4 @@ class LocalizerNode(ModelNode):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the localizer node."""
-    return run_node(LocalizerNode, args, USAGE)
+    return run_node(LocalizerNode, args, USAGE, one_at_a_time=True)

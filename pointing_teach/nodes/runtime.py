@@ -20,7 +20,8 @@ import time
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.node import Node
 
 from pointing_teach.nodes.parameters import format_usage, NodeUsage, wants_help
@@ -100,13 +101,25 @@ def stop_spinning(executor: Executor) -> None:
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
-             usage: Optional[NodeUsage] = None) -> int:
-    """Run the one node built by ``make_node``; see :func:`run_nodes`."""
-    return run_nodes(lambda: [make_node()], args, usage=usage)
+             usage: Optional[NodeUsage] = None, one_at_a_time: bool = False) -> int:
+    """Run the one node built by ``make_node``; see :func:`run_nodes`.
+
+    With ``one_at_a_time`` its callbacks run one after the other on a SingleThreadedExecutor,
+    for a node that needs no callback to run beside another: the localizer and the finder,
+    which take the latest image before inference starts. On rclpy Jazzy a
+    MultiThreadedExecutor hands every event to its pool and costs a 30 fps 640x480 camera a
+    third of a core, which the model then lacks; the single-threaded one costs a twentieth.
+    (rclpy.experimental's EventsExecutor hung in its shutdown while a callback ran.) The
+    executor spins on a worker thread, not the main thread: there, under load, torch's OpenMP
+    threads spin-waiting made the model several times slower.
+    """
+    return run_nodes(lambda: [make_node()], args, usage=usage,
+                     executor=SingleThreadedExecutor if one_at_a_time else None)
 
 
 def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]] = None,
-              threads: int = 4, usage: Optional[NodeUsage] = None) -> int:
+              threads: int = 4, usage: Optional[NodeUsage] = None,
+              executor: Optional[Callable[[], Executor]] = None) -> int:
     """Initialise rclpy, spin the nodes built by ``make_nodes`` until shutdown, clean up.
 
     With ``-h`` or ``--help`` (outside ``--ros-args``) it prints ``usage`` and returns 0
@@ -115,7 +128,8 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     The executor is multithreaded so that slow callbacks (inference, arm motion) in their own
     callback groups never stall subscriptions or a stop service. It gets at least ``threads``
     threads, not one per core: on a 2-core machine a pick and an inference would otherwise hold
-    every thread.
+    every thread. ``executor``, if given, makes the executor instead, which then spins on a
+    worker thread (see :func:`run_node`).
 
     Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
@@ -126,25 +140,41 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     configure_middleware()
     rclpy.init(args=args)
     nodes: List[Node] = []
-    executor: Optional[Executor] = None
+    spinning: Optional[Executor] = None
+    spinner: Optional[threading.Thread] = None
     try:
         nodes = list(make_nodes())
-        executor = MultiThreadedExecutor(num_threads=max(threads, os.cpu_count() or 1))
+        spinning = executor() if executor is not None else MultiThreadedExecutor(
+            num_threads=max(threads, os.cpu_count() or 1))
         for node in nodes:
-            executor.add_node(node)
-        executor.spin()
+            spinning.add_node(node)
+        if executor is None:
+            spinning.spin()
+        else:
+            spinner = threading.Thread(target=_spin_until_shutdown, args=(spinning,),
+                                       name='executor')
+            spinner.start()
+            # Woken by the shutdown that SIGINT or SIGTERM brings (rclpy's signal handlers).
+            spinner.join()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as error:
         print('error: %s' % error, flush=True)
         return 1
     finally:
-        if executor is not None:
-            shutdown_executor(executor)
+        if spinning is not None:
+            shutdown_executor(spinning, spinner)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _spin_until_shutdown(executor: Executor) -> None:
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
 
 
 class StartupError(RuntimeError):
