@@ -48,7 +48,9 @@ class ModelNode(GuardedNode):
     """A node that runs the shipped model on the latest image in its own callback group.
 
     Inference runs in ``inference_group``, images arrive in the default group: on a
-    multithreaded executor frames keep flowing while the model works.
+    multithreaded executor (``cell``) frames keep flowing while the model works. The node's
+    own executable runs its callbacks one at a time (see ``run_node``); it takes the latest
+    image before inference, so frames that wait meanwhile cost nothing.
     """
 
     def __init__(self, name: str, model=None, **kwargs) -> None:
