@@ -16,6 +16,7 @@
 
 import gc
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -124,3 +125,37 @@ def test_callbacks_still_queued_at_shutdown_run_without_a_destroyed_guard_condit
     gc.collect()  # a task that failed says so when it is collected
     assert 'slow' in ran and 'fast' in ran
     assert 'never retrieved' not in capsys.readouterr().err
+
+
+ONE_AT_A_TIME_NODE = '''
+import sys, threading, time
+from rclpy.node import Node
+from pointing_teach.nodes.runtime import run_node
+
+class Slow(Node):
+    def __init__(self):
+        super().__init__('one_at_a_time')
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        print('main' if threading.current_thread() is threading.main_thread() else 'worker',
+              flush=True)
+        time.sleep(0.5)
+
+sys.exit(run_node(Slow, one_at_a_time=True))
+'''
+
+
+@pytest.mark.parametrize('signal_name', ['SIGINT', 'SIGTERM'])
+def test_a_one_at_a_time_node_spins_off_the_main_thread_and_stops_on_a_signal(signal_name):
+    process = subprocess.Popen([sys.executable, '-c', ONE_AT_A_TIME_NODE],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = process.stdout.readline().strip()
+        process.send_signal(getattr(signal, signal_name))  # during the callback's sleep
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        process.kill()
+    assert first == 'worker'  # torch's OpenMP threads would spin-wait on the main thread
+    assert process.returncode == 0
+    assert 'Traceback' not in stderr and 'main' not in stdout
