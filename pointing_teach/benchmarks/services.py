@@ -30,6 +30,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from typing import Dict, List, Tuple
 
@@ -110,7 +111,12 @@ def _stop_nodes(processes: List[subprocess.Popen]) -> None:
 
 
 class _Client:
-    """The camera stand-in and the service client, in this process."""
+    """The camera stand-in and the service client, in this process.
+
+    Its executor spins on a thread of its own from start to close, so that the camera
+    publishes during the bare model's calls too: like a real camera, it loads the machine
+    (and the nodes receive its frames) whichever of the two is being timed.
+    """
 
     def __init__(self, fps: float) -> None:
         import rclpy
@@ -127,25 +133,23 @@ class _Client:
         self._clients = {name: self.node.create_client(Trigger, name)
                          for name in ('teach_object', 'find_object')}
         self._request = Trigger.Request()
+        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner.start()
 
     def _publish(self) -> None:
-        if self._frame is not None:
-            self._frame.header.stamp = self.node.get_clock().now().to_msg()
-            self._camera.publish(self._frame)
+        frame = self._frame
+        if frame is not None:
+            frame.header.stamp = self.node.get_clock().now().to_msg()
+            self._camera.publish(frame)
 
     def show(self, rgb: np.ndarray) -> None:
         """Publish ``rgb`` from now on, and give the nodes time to receive it."""
         from pointing_teach.nodes.image_codec import array_to_image
 
-        self._frame = array_to_image(rgb, 'rgb8')
-        self._frame.header.frame_id = 'camera_optical'
-        self.spin_for(SETTLE_S)
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin the client's executor for ``seconds``."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=max(0.0, deadline - time.monotonic()))
+        frame = array_to_image(rgb, 'rgb8')
+        frame.header.frame_id = 'camera_optical'
+        self._frame = frame
+        time.sleep(SETTLE_S)
 
     def wait_ready(self, processes: List[subprocess.Popen]) -> None:
         """Wait until both services are up; raise RuntimeError if a node died or timed out."""
@@ -155,20 +159,23 @@ class _Client:
                 raise RuntimeError('a node exited before its service came up')
             if time.monotonic() > deadline:
                 raise RuntimeError('the services did not come up in %.0f s' % READY_TIMEOUT_S)
-            self.executor.spin_once(timeout_sec=0.1)
+            time.sleep(0.1)
 
     def call(self, service: str) -> None:
         """Call ``service`` once; raise RuntimeError if it fails or does not answer in time."""
+        answered = threading.Event()
         future = self._clients[service].call_async(self._request)
-        self.executor.spin_until_future_complete(future, timeout_sec=CALL_TIMEOUT_S)
-        if not future.done():
+        future.add_done_callback(lambda _: answered.set())
+        if not answered.wait(CALL_TIMEOUT_S):
             raise RuntimeError('%s gave no answer in %.0f s' % (service, CALL_TIMEOUT_S))
         if not future.result().success:
             raise RuntimeError('%s failed: %s' % (service, future.result().message))
 
     def close(self) -> None:
-        """Destroy the client node."""
-        self.executor.shutdown()
+        """Stop the executor and destroy the client node."""
+        from pointing_teach.nodes.runtime import shutdown_executor
+
+        shutdown_executor(self.executor, self._spinner)
         self.node.destroy_node()
 
 
