@@ -30,10 +30,11 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
-from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
+from pointing_teach.nodes.console_node import stamp_seconds
 from pointing_teach.nodes.runtime import shutdown_executor
+from pointing_teach.nodes.trigger_client import call_trigger
 
 CHROMIUM = '/usr/bin/chromium'
 CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
@@ -85,27 +86,11 @@ class ConsoleCell:
         return self.nodes['sim_cell'].emulator
 
     def _count_frame(self, msg: Image) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.camera_delays_ms.append((time.time() - stamp) * 1000.0)
+        self.camera_delays_ms.append((time.time() - stamp_seconds(msg)) * 1000.0)
 
     def call(self, name: str, data: Optional[bool] = None):
         """Call a Trigger (or, with ``data``, SetBool) service of the cell; return the answer."""
-        kind = Trigger if data is None else SetBool
-        client = self.client.create_client(kind, name)
-        try:
-            if not client.wait_for_service(timeout_sec=10.0):
-                raise RuntimeError('service %s is not available' % name)
-            request = kind.Request()
-            if data is not None:
-                request.data = data
-            done = threading.Event()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _: done.set())
-            if not done.wait(CALL_TIMEOUT_S):
-                raise RuntimeError('%s gave no answer within %.0f s' % (name, CALL_TIMEOUT_S))
-            return future.result()
-        finally:
-            self.client.destroy_client(client)
+        return call_trigger(self.client, name, data, CALL_TIMEOUT_S)[0]
 
     def fresh_frame(self) -> None:
         """Wait until the localizer, finder and calibration hold a frame rendered after now."""

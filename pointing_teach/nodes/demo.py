@@ -40,11 +40,11 @@ import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
-from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import configure_middleware, shutdown_executor, StartupError
+from pointing_teach.nodes.trigger_client import call_trigger
 
 SERVICE_TIMEOUT_S = 120.0
 
@@ -126,23 +126,7 @@ class Demo:
 
     def call(self, name: str, data: Optional[bool] = None):
         """Call a Trigger (or, with ``data``, SetBool) service; return (response, seconds)."""
-        kind = Trigger if data is None else SetBool
-        client = self.client.create_client(kind, name)
-        try:
-            if not client.wait_for_service(timeout_sec=10.0):
-                raise RuntimeError('service %s is not available' % name)
-            request = kind.Request()
-            if data is not None:
-                request.data = data
-            start = time.perf_counter()
-            future = client.call_async(request)
-            done = threading.Event()
-            future.add_done_callback(lambda _: done.set())
-            if not done.wait(SERVICE_TIMEOUT_S):
-                raise RuntimeError('%s gave no answer within %.0f s' % (name, SERVICE_TIMEOUT_S))
-            return future.result(), time.perf_counter() - start
-        finally:
-            self.client.destroy_client(client)
+        return call_trigger(self.client, name, data, SERVICE_TIMEOUT_S)
 
     def fresh_frame(self) -> None:
         """Wait until every node that uses the latest image holds a frame rendered after now.

@@ -1,0 +1,51 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""One bounded call of a cell's Trigger or SetBool service, from a client node spun elsewhere."""
+
+import threading
+import time
+from typing import Optional, Tuple
+
+from rclpy.node import Node
+from std_srvs.srv import SetBool, Trigger
+
+READY_TIMEOUT_S = 10.0
+
+
+def call_trigger(node: Node, name: str, data: Optional[bool] = None,
+                 timeout_s: float = 60.0) -> Tuple[object, float]:
+    """Call service ``name`` (Trigger, or SetBool with ``data``); return (response, seconds).
+
+    The seconds run from the request to its answer. ``node`` must be spun by an executor on
+    another thread; a service that is not there within 10 s, or an answer that does not come
+    within ``timeout_s``, raises RuntimeError naming the service.
+    """
+    kind = Trigger if data is None else SetBool
+    client = node.create_client(kind, name)
+    try:
+        if not client.wait_for_service(timeout_sec=READY_TIMEOUT_S):
+            raise RuntimeError('service %s is not available' % name)
+        request = kind.Request()
+        if data is not None:
+            request.data = data
+        start = time.perf_counter()
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout_s):
+            raise RuntimeError('%s gave no answer within %.0f s' % (name, timeout_s))
+        return future.result(), time.perf_counter() - start
+    finally:
+        node.destroy_client(client)
