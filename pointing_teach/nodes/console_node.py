@@ -30,7 +30,6 @@ import threading
 import time
 from typing import Callable, Dict, List, Optional
 
-import cv2
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rcl_interfaces.msg import IntegerRange
@@ -46,6 +45,7 @@ from pointing_teach.console.backend import Answer
 from pointing_teach.console.frames import FrameHub
 from pointing_teach.console.library_view import FORGET, LIST, RENAME, ServedLibrary
 from pointing_teach.nodes.guard import GuardedNode
+from pointing_teach.nodes.image_publisher import encode_jpeg
 from pointing_teach.nodes.latest_image import to_rgb
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
@@ -92,13 +92,9 @@ PARAMETERS: ParameterTable = {
 USAGE = NodeUsage('console', __doc__, PARAMETERS)
 
 
-def encode_jpeg(msg: Image, quality: int) -> bytes:
+def frame_jpeg(msg: Image, quality: int) -> bytes:
     """Return ``msg`` (any 8-bit colour or mono encoding) as JPEG bytes."""
-    ok, jpeg = cv2.imencode('.jpg', cv2.cvtColor(to_rgb(msg), cv2.COLOR_RGB2BGR),
-                            [cv2.IMWRITE_JPEG_QUALITY, quality])
-    if not ok:
-        raise ValueError('the frame cannot be encoded as JPEG')
-    return jpeg.tobytes()
+    return encode_jpeg(to_rgb(msg), 'rgb8', quality)
 
 
 def stamp_seconds(msg) -> float:
@@ -189,7 +185,7 @@ class ConsoleNode(GuardedNode):
 
     def _on_frame(self, stream: str, msg: Image) -> None:
         quality = int(self._value('jpeg_quality'))
-        self.hub.put(stream, stamp_seconds(msg), functools.partial(encode_jpeg, msg, quality))
+        self.hub.put(stream, stamp_seconds(msg), functools.partial(frame_jpeg, msg, quality))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         now = time.monotonic()

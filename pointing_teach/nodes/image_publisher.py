@@ -40,9 +40,8 @@ def compressed_topic(topic: str) -> str:
     return topic.rstrip('/') + '/compressed'
 
 
-def to_compressed(image: np.ndarray, encoding: str, header: Optional[Header] = None,
-                  quality: int = JPEG_QUALITY) -> CompressedImage:
-    """Return ``image`` (rgb8, bgr8 or mono8) as a JPEG CompressedImage with ``header``.
+def encode_jpeg(image: np.ndarray, encoding: str, quality: int = JPEG_QUALITY) -> bytes:
+    """Return ``image`` (rgb8, bgr8 or mono8) as JPEG bytes.
 
     Raises ValueError for another encoding or an image JPEG cannot hold.
     """
@@ -55,11 +54,21 @@ def to_compressed(image: np.ndarray, encoding: str, header: Optional[Header] = N
     if not ok:
         raise ValueError('a %s image of shape %s cannot be JPEG-compressed'
                          % (encoding, image.shape))
+    return jpeg.tobytes()
+
+
+def to_compressed(image: np.ndarray, encoding: str, header: Optional[Header] = None,
+                  quality: int = JPEG_QUALITY) -> CompressedImage:
+    """Return ``image`` (rgb8, bgr8 or mono8) as a JPEG CompressedImage with ``header``.
+
+    Raises ValueError for another encoding or an image JPEG cannot hold.
+    """
+    data = encode_jpeg(image, encoding, quality)
     msg = CompressedImage()
     if header is not None:
         msg.header = header
     msg.format = '%s; jpeg compressed %s' % (encoding, 'mono8' if encoding == 'mono8' else 'bgr8')
-    msg.data = jpeg.tobytes()
+    msg.data = data
     return msg
 
 
