@@ -25,9 +25,10 @@ class Flaky(GuardedNode):
 
     def __init__(self, context) -> None:
         super().__init__('flaky', context=context)
-        self.calls = {'service': 0, 'timer': 0}
+        self.calls = {'service': 0, 'timer': 0, 'guard': 0}
         self.create_service(Trigger, 'flaky', self._serve)
         self.create_timer(0.01, self._tick)
+        self.wake = self.create_guard_condition(self._woken)
 
     def _serve(self, request, response):
         self.calls['service'] += 1
@@ -40,6 +41,11 @@ class Flaky(GuardedNode):
         self.calls['timer'] += 1
         if self.calls['timer'] == 1:
             raise KeyError('missing')
+
+    def _woken(self) -> None:
+        self.calls['guard'] += 1
+        if self.calls['guard'] == 1:
+            raise RuntimeError('woken too early')
 
 
 def test_a_failing_callback_answers_one_line_and_the_node_keeps_running(
@@ -56,5 +62,9 @@ def test_a_failing_callback_answers_one_line_and_the_node_keeps_running(
     assert '\n' not in first.message
     second = call(client, 'flaky')
     assert second.success and second.message == 'fine'
+    node.wake.trigger()
+    assert spin_until(lambda: node.calls['guard'] == 1, timeout=5.0)
+    node.wake.trigger()
+    assert spin_until(lambda: node.calls['guard'] == 2, timeout=5.0)
     # rclpy's own services (parameters) still answer through the guard.
     assert node.get_parameter('use_sim_time').value is False

@@ -19,7 +19,7 @@ the process (and in ``cell`` every node in it, the arm driver included). Each no
 input it knows to be bad with its own message; these wrappers are the last line behind that:
 a service answers ``success=False`` with one line naming the error, a timer or subscription
 logs it (throttled), and the node keeps serving. Every node of the package is a
-:class:`GuardedNode`, so no callback can be created unguarded.
+:class:`GuardedNode`, so no executor callback can be created unguarded.
 """
 
 import functools
@@ -84,7 +84,7 @@ def guard_callback(node: Node, what: str, callback: Callable[..., None]) -> Call
 
 
 class GuardedNode(Node):
-    """A Node whose services, timers and subscriptions are all created guarded."""
+    """A Node whose services, timers, subscriptions and guard conditions are created guarded."""
 
     def create_service(self, srv_type, srv_name: str, callback, **kwargs):
         """Create a service whose callback answers any unforeseen error (:func:`guard_service`)."""
@@ -103,3 +103,9 @@ class GuardedNode(Node):
         return super().create_subscription(
             msg_type, topic, guard_callback(self, 'handling a message on %s' % topic, callback),
             *args, **kwargs)
+
+    def create_guard_condition(self, callback, *args, **kwargs):
+        """Create a guard condition whose callback logs any unforeseen error."""
+        what = 'the %s callback' % getattr(callback, '__name__', 'a').strip('_')
+        return super().create_guard_condition(guard_callback(self, what, callback),
+                                              *args, **kwargs)
