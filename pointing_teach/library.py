@@ -211,6 +211,10 @@ class Listing:
     problems: List[Tuple[str, str]]
 
 
+def _signature(stat: os.stat_result) -> Tuple[int, int, int]:
+    return stat.st_size, stat.st_mtime_ns, stat.st_ino
+
+
 @dataclasses.dataclass(frozen=True)
 class _Entry:
     """What the index knows of one record file, valid while the file's signature holds."""
@@ -298,8 +302,8 @@ class ObjectLibrary:
                 break
             except FileExistsError:
                 # Another writer took this automatic id between our scan and our link.
-                record.update(id=self.next_auto_id(), label=label or '')
-                record['label'] = record['label'] or record['id']
+                new_id = self.next_auto_id()
+                record.update(id=new_id, label=label or new_id)
         return TaughtObject(record['id'], record['label'], vector.astype(np.float32),
                             weights_sha256, image.copy(), (record['pixel'][0], record['pixel'][1]),
                             record['taught_at'], record['confidence'])
@@ -336,7 +340,7 @@ class ObjectLibrary:
         return record
 
     def _entry(self, path: pathlib.Path, stat: os.stat_result) -> _Entry:
-        signature = (stat.st_size, stat.st_mtime_ns, stat.st_ino)
+        signature = _signature(stat)
         try:
             record = self._read_record(path)
         except CorruptObject as error:
@@ -362,8 +366,7 @@ class ObjectLibrary:
                     except FileNotFoundError:  # removed since the scan listed it
                         continue
                     known = self._index.get(entry.name)
-                    if known is None or known.signature != (stat.st_size, stat.st_mtime_ns,
-                                                            stat.st_ino):
+                    if known is None or known.signature != _signature(stat):
                         known = self._entry(pathlib.Path(entry.path), stat)
                     index[entry.name] = known
             self._index = index
