@@ -29,6 +29,8 @@ import os
 import pathlib
 from typing import Any, Dict, Sequence, Tuple
 
+import cv2
+import numpy as np
 import yaml
 
 from pointing_teach.library import ros_home
@@ -92,6 +94,49 @@ class CameraCalibration:
                    distortion_model='plumb_bob', d=(0.0,) * 5,
                    r=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
                    p=(focal_px, 0.0, cx, 0.0, 0.0, focal_px, cy, 0.0, 0.0, 0.0, 1.0, 0.0))
+
+    def camera_matrix(self) -> np.ndarray:
+        """Return K as a 3x3 array."""
+        return np.array(self.k, np.float64).reshape(3, 3)
+
+    def has_distortion(self) -> bool:
+        """Return whether any distortion coefficient is non-zero."""
+        return any(value != 0.0 for value in self.d)
+
+    def undistort_pixels(self, pixels: np.ndarray) -> np.ndarray:
+        """Map (N, 2) image pixels to where an ideal pinhole with the same K would see them.
+
+        Both in the cell's convention (pixel centres at +0.5); returns (N, 2). Only plumb_bob
+        and rational_polynomial are OpenCV's own models; equidistant goes through cv2.fisheye.
+        """
+        points = np.asarray(pixels, np.float64).reshape(-1, 1, 2) - 0.5
+        k, d = self.camera_matrix(), np.array(self.d, np.float64)
+        if not self.has_distortion():
+            return points.reshape(-1, 2) + 0.5
+        if self.distortion_model == 'equidistant':
+            ideal = cv2.fisheye.undistortPoints(points, k, d, P=k)
+        else:
+            # The default 5 iterations leave ~0.1 px at a wide lens's corners; 30 leave < 1e-3.
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9)
+            ideal = cv2.undistortPoints(points, k, d, R=None, P=k, criteria=criteria)
+        return ideal.reshape(-1, 2) + 0.5
+
+    def distort_pixels(self, pixels: np.ndarray) -> np.ndarray:
+        """Map (N, 2) ideal-pinhole pixels to where the lens puts them; returns (N, 2).
+
+        The inverse of :meth:`undistort_pixels`, in the same convention.
+        """
+        points = np.asarray(pixels, np.float64).reshape(-1, 2) - 0.5
+        if not self.has_distortion():
+            return points + 0.5
+        k, d = self.camera_matrix(), np.array(self.d, np.float64)
+        rays = np.hstack([(points - k[:2, 2]) / np.diag(k)[:2], np.ones((len(points), 1))])
+        zero = np.zeros(3)
+        if self.distortion_model == 'equidistant':
+            image, _ = cv2.fisheye.projectPoints(rays.reshape(-1, 1, 3), zero, zero, k, d)
+        else:
+            image, _ = cv2.projectPoints(rays, zero, zero, k, d)
+        return image.reshape(-1, 2) + 0.5
 
     def to_dict(self) -> Dict[str, Any]:
         """Return the calibration as camera_calibration writes it, keys in its order."""

@@ -14,6 +14,7 @@
 
 """Calibration on rendered boards (plain and rotated, none at all), manual pairs, YAML files."""
 
+import dataclasses
 import math
 
 import cv2
@@ -21,6 +22,7 @@ import numpy as np
 import pytest
 import yaml
 
+from pointing_teach.camera_info import CameraCalibration
 from pointing_teach.robot import calibration
 from pointing_teach.robot.calibration import (apply_homography, BoardPose, BoardSpec,
                                               CalibrationError)
@@ -207,6 +209,38 @@ def test_yaml_round_trip_and_bad_files(tmp_path):
         calibration.Calibration.load(path)
     with pytest.raises(CalibrationError, match='no calibration file'):
         calibration.Calibration.load(tmp_path / 'missing.yaml')
+
+
+def test_a_calibration_with_a_lens_undistorts_and_keeps_its_camera(tmp_path):
+    lens = dataclasses.replace(CameraCalibration.ideal(640, 480, 520.0),
+                               d=(-0.3, 0.1, 0.001, -0.001, 0.0))
+    plain = calibration.calibrate_from_pairs(
+        [[100, 100], [500, 100], [500, 400], [100, 400], [300, 250]],
+        [[300, 100], [300, -100], [150, -100], [150, 100], [225, 0]])
+    with_lens = dataclasses.replace(plain, camera=lens)
+    corner = np.array([[20.0, 15.0]])
+    # The homography is fitted on undistorted pixels, so a distorted corner maps elsewhere.
+    assert not np.allclose(with_lens.pixels_to_robot(corner), plain.pixels_to_robot(corner))
+    assert np.allclose(with_lens.pixels_to_robot(corner),
+                       plain.pixels_to_robot(lens.undistort_pixels(corner)))
+    x, y = with_lens.pixel_to_robot(*corner[0])
+    assert np.allclose(with_lens.robot_to_pixel(x, y), corner[0], atol=1e-3)
+
+    path = tmp_path / 'calibration.yaml'
+    with_lens.save(path)
+    loaded = calibration.Calibration.load(path)
+    assert loaded.camera == lens
+    assert calibration.Calibration.load(_saved(plain, tmp_path / 'plain.yaml')).camera is None
+    document = yaml.safe_load(path.read_text())
+    document['camera']['distortion_coefficients']['data'] = [0.1]
+    path.write_text(yaml.safe_dump(document))
+    with pytest.raises(CalibrationError, match='malformed.*distortion_coefficients'):
+        calibration.Calibration.load(path)
+
+
+def _saved(result, path):
+    result.save(path)
+    return path
 
 
 def test_default_path_is_under_ros_home(monkeypatch, tmp_path):

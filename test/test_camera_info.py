@@ -14,8 +14,10 @@
 
 """The camera_info_manager YAML without ROS: read, write, check, locate."""
 
+import dataclasses
 import pathlib
 
+import numpy as np
 import pytest
 
 from pointing_teach import camera_info
@@ -118,3 +120,29 @@ def test_urls_resolve_as_camera_info_manager_resolves_them(monkeypatch, tmp_path
     assert camera_info.resolve_url('file:///etc/cam.yaml') == pathlib.Path('/etc/cam.yaml')
     with pytest.raises(CameraInfoError, match='only file:// URLs and plain paths'):
         camera_info.resolve_url('package://my_camera/calibration.yaml')
+
+
+WEBCAM = dataclasses.replace(CameraCalibration.ideal(640, 480, 520.0),
+                             d=(-0.32, 0.12, 0.0012, -0.0008, 0.0))
+
+
+def test_distorting_an_undistorted_pixel_gives_it_back_across_the_whole_image():
+    corners_and_inside = np.array([[0.5, 0.5], [639.5, 0.5], [0.5, 479.5], [639.5, 479.5],
+                                   [320.0, 240.0], [101.0, 377.0]])
+    ideal = WEBCAM.undistort_pixels(corners_and_inside)
+    assert np.abs(ideal[0] - corners_and_inside[0]).max() > 30  # the lens bends the corners
+    assert np.allclose(WEBCAM.distort_pixels(ideal), corners_and_inside, atol=1e-3)
+
+
+def test_the_principal_point_is_where_the_lens_bends_nothing():
+    # K's principal point is in OpenCV's convention; the cell's pixel centres sit at +0.5.
+    centre = np.array([[WEBCAM.k[2] + 0.5, WEBCAM.k[5] + 0.5]])
+    assert np.allclose(WEBCAM.undistort_pixels(centre), centre, atol=1e-9)
+
+
+def test_without_distortion_pixels_pass_unchanged():
+    ideal = CameraCalibration.ideal(640, 480, 520.0)
+    points = np.array([[3.25, 470.0], [600.0, 2.0]])
+    assert not ideal.has_distortion()
+    assert np.array_equal(ideal.undistort_pixels(points), points)
+    assert np.array_equal(ideal.distort_pixels(points), points)

@@ -43,6 +43,7 @@ import cv2
 import numpy as np
 import yaml
 
+from pointing_teach.camera_info import CameraCalibration, CameraInfoError
 from pointing_teach.library import atomic_write_bytes, ros_home
 
 FORMAT = 'pointing_teach/calibration'
@@ -123,6 +124,10 @@ class Calibration:
     ``rms_error_mm`` / ``max_error_mm`` are the residuals over ``pixel_points`` /
     ``robot_points`` (both (N, 2)); ``source`` is ``'chessboard'`` or ``'manual'``; ``board`` and
     ``board_pose`` are set for a chessboard; ``created`` is ISO 8601 UTC.
+
+    ``camera``, when set, holds the camera's intrinsics and lens distortion: then ``homography``
+    and ``pixel_points`` are on undistorted pixels (an ideal pinhole with the same K), and the
+    methods that take or give image pixels undistort or distort them.
     """
 
     homography: np.ndarray
@@ -135,20 +140,37 @@ class Calibration:
     board: Optional[BoardSpec] = None
     board_pose: Optional[BoardPose] = None
     image_size: Optional[Tuple[int, int]] = None
+    camera: Optional[CameraCalibration] = None
+
+    def undistort(self, pixels: np.ndarray) -> np.ndarray:
+        """Map (N, 2) image pixels to the undistorted pixels the homography takes."""
+        if self.camera is None:
+            return np.asarray(pixels, np.float64).reshape(-1, 2)
+        return self.camera.undistort_pixels(pixels)
+
+    def distort(self, pixels: np.ndarray) -> np.ndarray:
+        """Map (N, 2) undistorted pixels to image pixels (inverse of :meth:`undistort`)."""
+        if self.camera is None:
+            return np.asarray(pixels, np.float64).reshape(-1, 2)
+        return self.camera.distort_pixels(pixels)
 
     def pixel_to_robot(self, u: float, v: float) -> Tuple[float, float]:
         """Map an image pixel (u right, v down) to robot (x_mm, y_mm) on the table plane."""
-        x, y = apply_homography(self.homography, [u, v])[0]
+        x, y = self.pixels_to_robot(np.array([[u, v]]))[0]
         return float(x), float(y)
 
     def robot_to_pixel(self, x_mm: float, y_mm: float) -> Tuple[float, float]:
         """Map a robot table-plane point (x_mm, y_mm) to the image pixel (u, v)."""
-        u, v = apply_homography(np.linalg.inv(self.homography), [x_mm, y_mm])[0]
+        u, v = self.robots_to_pixels(np.array([[x_mm, y_mm]]))[0]
         return float(u), float(v)
 
     def pixels_to_robot(self, pixels: np.ndarray) -> np.ndarray:
-        """Map (N, 2) pixels to (N, 2) robot mm."""
-        return apply_homography(self.homography, pixels)
+        """Map (N, 2) image pixels to (N, 2) robot mm."""
+        return apply_homography(self.homography, self.undistort(pixels))
+
+    def robots_to_pixels(self, points_mm: np.ndarray) -> np.ndarray:
+        """Map (N, 2) robot table-plane mm to (N, 2) image pixels."""
+        return self.distort(apply_homography(np.linalg.inv(self.homography), points_mm))
 
     def to_dict(self) -> dict:
         """Return the YAML document (plain lists and numbers) of this calibration."""
@@ -176,6 +198,7 @@ class Calibration:
                 'origin_mm': [float(value) for value in self.board_pose.origin_mm],
                 'yaw_deg': float(self.board_pose.yaw_deg),
             }
+        document['camera'] = self.camera.to_dict() if self.camera is not None else None
         return document
 
     def save(self, path: os.PathLike) -> None:
@@ -218,10 +241,12 @@ class Calibration:
                 pose = BoardPose(tuple(float(v) for v in entry['origin_mm']),
                                  float(entry['yaw_deg']))
             size = document.get('image_size')
+            camera = (CameraCalibration.from_dict(document['camera'])
+                      if document.get('camera') else None)
             calibration = cls(matrix, float(errors['rms']), float(errors['max']), pixels, robots,
                               str(document['source']), str(document['created']), board, pose,
-                              tuple(int(v) for v in size) if size else None)
-        except (KeyError, TypeError, ValueError, IndexError) as error:
+                              tuple(int(v) for v in size) if size else None, camera)
+        except (KeyError, TypeError, ValueError, IndexError, CameraInfoError) as error:
             raise CalibrationError('%s is incomplete or malformed (%s): %s'
                                    % (path, error, redo)) from None
         if (matrix.shape != (3, 3) or not np.all(np.isfinite(matrix))
