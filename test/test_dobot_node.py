@@ -16,6 +16,7 @@
 
 import math
 import pathlib
+import signal
 import subprocess
 import sys
 
@@ -300,3 +301,36 @@ def test_the_executables_work_together_over_ros(tmp_path, peer, spin_until):
                     process.kill()
                     process.wait(timeout=10)
     assert node.returncode == 0
+
+
+@pytest.mark.parametrize('signal_name', ['SIGINT', 'SIGTERM'])
+def test_a_signal_during_a_motion_stops_the_arm_answers_and_exits_at_once(
+        tmp_path, peer, spin_until, signal_name):
+    link = str(tmp_path / 'ttyDOBOT')
+    with MagicianEmulator(time_scale=1.0, link=link, homing_seconds=60.0) as arm:
+        node = subprocess.Popen(
+            [sys.executable, '-c', 'import sys; from pointing_teach.nodes.dobot_node import '
+             'main; sys.exit(main(sys.argv[1:]))', '--ros-args', '-p', 'port:=%s' % link],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            diagnostics = _collect(peer, DiagnosticArray, '/diagnostics')
+            assert spin_until(lambda: any(
+                kv.key == 'connected' and kv.value == 'True'
+                for array in diagnostics for kv in array.status[0].values), 30.0)
+            client = peer.create_client(Trigger, 'home')
+            assert client.wait_for_service(timeout_sec=20.0)
+            future = client.call_async(Trigger.Request())
+            assert spin_until(lambda: arm.busy, 20.0), 'the driver never started homing'
+            node.send_signal(getattr(signal, signal_name))
+            # Before, the process waited 10 s for the motion, then cut the port under it.
+            assert node.wait(timeout=5.0) == 0, node.stdout.read()
+            assert spin_until(future.done, 5.0), 'the caller got no answer'
+            answer = future.result()
+            assert not answer.success
+            assert 'the driver is shutting down' in answer.message
+            assert spin_until(lambda: not arm.busy, 2.0), 'the arm was not stopped'
+        finally:
+            if node.poll() is None:
+                node.kill()
+                node.wait(timeout=10)
+    assert 'Traceback' not in node.stdout.read()

@@ -116,6 +116,7 @@ class DobotNode(GuardedNode):
         self._device = self._make_device()
         self._busy = threading.Lock()  # one moving service at a time; a second one is refused
         self._activity = 'idle'
+        self._shutting_down = False
         self._problem = 'not connected yet'
         self._next_attempt = 0.0
         self._target: Optional[PointStamped] = None
@@ -318,7 +319,9 @@ class DobotNode(GuardedNode):
             response.success = False
             response.message = 'refused, nothing was sent to the arm: %s' % error
         except DobotStoppedError as error:
-            response.success, response.message = False, '%s (dobot/stop)' % error
+            response.success = False
+            response.message = '%s (%s)' % (
+                error, 'the driver is shutting down' if self._shutting_down else 'dobot/stop')
         except DobotAlarmError as error:
             response.success = False
             response.message = '%s with dobot/clear_alarms' % error
@@ -406,6 +409,20 @@ class DobotNode(GuardedNode):
                 self._lost(error)
             response.success, response.message = False, '%s failed: %s' % (doing, error)
         return response
+
+    def interrupt(self) -> None:
+        """Stop a motion in progress: the node is going, and the arm must not go on unwatched.
+
+        Without it the Magician would run the rest of its queue after the driver had quit, and
+        the process would wait for the motion before it could exit.
+        """
+        self._shutting_down = True
+        if self._busy.locked() and self._device.connected:
+            self.get_logger().warning('shutting down while %s: stopping the arm' % self._activity)
+            try:
+                self._device.stop()
+            except DobotError as error:
+                self.get_logger().error('could not stop the arm on shutdown: %s' % error)
 
     def destroy_node(self) -> None:
         """Close the port with the node."""

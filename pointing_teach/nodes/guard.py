@@ -86,6 +86,14 @@ def guard_callback(node: Node, what: str, callback: Callable[..., None]) -> Call
 class GuardedNode(Node):
     """A Node whose services, timers, subscriptions and guard conditions are created guarded."""
 
+    def interrupt(self) -> None:
+        """End the waits of callbacks still running, because the process is shutting down.
+
+        :func:`pointing_teach.nodes.runtime.run_nodes` calls it once, right after SIGINT or
+        SIGTERM and before it waits for the running callbacks; a node whose callbacks wait on
+        hardware cuts that wait short here. By default there is nothing to cut short.
+        """
+
     def create_service(self, srv_type, srv_name: str, callback, **kwargs):
         """Create a service whose callback answers any unforeseen error (:func:`guard_service`)."""
         name = self.resolve_service_name(srv_name)

@@ -15,6 +15,7 @@
 """What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
 
 import os
+import sys
 import threading
 import time
 from typing import Callable, List, Optional, Sequence
@@ -22,6 +23,7 @@ from typing import Callable, List, Optional, Sequence
 import rclpy
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 
 from pointing_teach.nodes.parameters import format_usage, NodeUsage, wants_help
@@ -135,8 +137,7 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     parameters) are reported on one line and turned into exit status 1, not a traceback.
     """
     if usage is not None and wants_help(args):
-        print(format_usage(usage))
-        return 0
+        return print_usage(usage)
     configure_middleware()
     rclpy.init(args=args)
     nodes: List[Node] = []
@@ -149,9 +150,9 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
         for node in nodes:
             spinning.add_node(node)
         if executor is None:
-            spinning.spin()
+            spin_until_shutdown(spinning)
         else:
-            spinner = threading.Thread(target=_spin_until_shutdown, args=(spinning,),
+            spinner = threading.Thread(target=spin_until_shutdown, args=(spinning,),
                                        name='executor')
             spinner.start()
             # Woken by the shutdown that SIGINT or SIGTERM brings (rclpy's signal handlers).
@@ -163,6 +164,10 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
         return 1
     finally:
         if spinning is not None:
+            for node in nodes:
+                interrupt = getattr(node, 'interrupt', None)
+                if interrupt is not None:
+                    interrupt()
             shutdown_executor(spinning, spinner)
         for node in reversed(nodes):
             node.destroy_node()
@@ -170,11 +175,32 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     return 0
 
 
-def _spin_until_shutdown(executor: Executor) -> None:
+def spin_until_shutdown(executor: Executor) -> None:
+    """Spin ``executor`` until its context shuts down, which ends it quietly.
+
+    A SIGINT or SIGTERM shuts the context down from rclpy's signal handler, on whatever the
+    spin loop is doing: between two waits it raises ExternalShutdownException, but while it
+    builds its wait set Jazzy raises RCLError ("the given context is not valid"), which is the
+    same shutdown and no failure (1 in 15 SIGTERMs to a 30 fps camera met it).
+    """
     try:
         executor.spin()
     except ExternalShutdownException:
         pass
+    except rclpy_implementation.RCLError:
+        if executor.context.ok():
+            raise
+
+
+def print_usage(usage: NodeUsage) -> int:
+    """Print ``usage`` for ``--help`` and return exit status 0, also into a closed pipe."""
+    try:
+        print(format_usage(usage), flush=True)
+    except BrokenPipeError:
+        # `camera --help | head` closed the pipe: what was wanted has been read. Point stdout
+        # at /dev/null so that the interpreter's own flush at exit does not fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
 
 
 class StartupError(RuntimeError):
