@@ -77,6 +77,10 @@ setup(
     description='Teach a robot cell a new object by pointing at it; find it; pick it.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['%s = %s' % (name, target) for name, target in EXECUTABLES],
+        # Every script starts in pointing_teach.executables, which imports the target itself
+        # so that a Ctrl-C during the imports ends quietly (see that module).
+        'console_scripts': ['%s = pointing_teach.executables:main' % name
+                            for name, _ in EXECUTABLES],
+        'pointing_teach.executables': ['%s = %s' % (name, target) for name, target in EXECUTABLES],
     },
 )

@@ -139,11 +139,13 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     if usage is not None and wants_help(args):
         return print_usage(usage)
     configure_middleware()
-    rclpy.init(args=args)
     nodes: List[Node] = []
     spinning: Optional[Executor] = None
     spinner: Optional[threading.Thread] = None
     try:
+        # Inside the try: a Ctrl-C while the middleware starts must still shut it down, or its
+        # threads are torn down at exit ("terminate called without an active exception").
+        rclpy.init(args=args)
         nodes = list(make_nodes())
         spinning = executor() if executor is not None else MultiThreadedExecutor(
             num_threads=max(threads, os.cpu_count() or 1))
@@ -159,6 +161,11 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
             spinner.join()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy_implementation.RCLError:
+        # A signal while the nodes were being built (loading a model takes seconds) shut the
+        # context down under them: that is a shutdown too, not a failure to report.
+        if rclpy.ok():
+            raise
     except StartupError as error:
         print('error: %s' % error, flush=True)
         return 1

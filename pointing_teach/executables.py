@@ -1,0 +1,45 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The one entry point of every executable: it imports the executable's module when run.
+
+Importing torch and rclpy takes seconds, and a Ctrl-C in them would end in a KeyboardInterrupt
+traceback from the import itself, before any ``main`` could catch it. Every console script
+therefore points here (setup.py); this module imports only the standard library, finds the
+executable's own ``module:function`` by its name in the ``pointing_teach.executables``
+entry-point group, and turns a Ctrl-C before the node's own signal handling into exit status
+130, as a shell reports SIGINT.
+"""
+
+import importlib.metadata
+import os
+import sys
+from typing import Optional
+
+GROUP = 'pointing_teach.executables'
+INTERRUPTED = 130
+
+
+def main(name: Optional[str] = None) -> int:
+    """Run the executable ``name`` (default: the name this process was started by)."""
+    name = name or os.path.basename(sys.argv[0])
+    try:
+        (entry,) = importlib.metadata.entry_points(group=GROUP, name=name) or [None]
+        if entry is None:
+            print('error: %r is not a pointing_teach executable; reinstall the package '
+                  '(pip install -e . or colcon build)' % name, file=sys.stderr)
+            return 2
+        return entry.load()()
+    except KeyboardInterrupt:
+        return INTERRUPTED

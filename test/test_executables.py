@@ -1,0 +1,50 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The executables' shared entry point: a Ctrl-C while they import ends without a traceback."""
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+from pointing_teach import executables
+
+
+def test_every_script_is_known_to_the_entry_point():
+    scripts = {entry.name for entry in executables.importlib.metadata.entry_points(
+        group='console_scripts') if entry.value == 'pointing_teach.executables:main'}
+    targets = {entry.name for entry in executables.importlib.metadata.entry_points(
+        group=executables.GROUP)}
+    assert 'finder' in scripts and scripts == targets
+
+
+def test_an_unknown_name_is_refused_with_what_to_do(capsys):
+    assert executables.main('not-a-node') == 2
+    assert 'not a pointing_teach executable; reinstall the package' in capsys.readouterr().err
+
+
+def test_ctrl_c_while_the_finder_imports_torch_exits_130_quietly(tmp_path):
+    env = dict(os.environ, ROS_HOME=str(tmp_path))
+    script = pathlib.Path(sys.executable).with_name('finder')
+    process = subprocess.Popen([str(script)], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    # torch alone takes seconds to import, so 0.5 s in, the finder is still importing.
+    time.sleep(0.5)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=30)
+    assert process.returncode == executables.INTERRUPTED, output
+    assert 'Traceback' not in output and 'KeyboardInterrupt' not in output
