@@ -122,3 +122,37 @@ def test_bad_split_is_refused(ros_context, tmp_path):
         SimCellNode(context=ros_context, parameter_overrides=[
             Parameter('split', value='validation'),
             Parameter('emulator_link', value=str(tmp_path / 'arm'))])
+
+
+def test_the_realistic_world_publishes_its_lens_and_moves_the_board(
+        ros_context, executor, spin_until, call, tmp_path):
+    node = SimCellNode(context=ros_context, parameter_overrides=[
+        Parameter('emulator_link', value=str(tmp_path / 'arm')),
+        Parameter('world', value='realistic'), Parameter('camera_tilt_deg', value=25.0),
+        Parameter('lens_distortion', value=[-0.25, 0.08, 0.0, 0.0, 0.0])])
+    executor.add_node(node)
+    client = rclpy.create_node('client', context=ros_context)
+    infos = []
+    client.create_subscription(CameraInfo, 'camera_info', infos.append, 10)
+    executor.add_node(client)
+    assert spin_until(lambda: len(infos) >= 2, timeout=10.0)
+    assert list(infos[-1].d) == [-0.25, 0.08, 0.0, 0.0, 0.0]
+    assert node.world.camera.tilt_deg == 25.0
+    # 30 frames a second: the timer's period (a loaded machine may not keep it up).
+    assert node.timer_period_s == pytest.approx(1 / 30)
+    response = call(client, 'sim/move_board')
+    assert response.success and response.message.startswith('chessboard held at view 1 of 15')
+    truth = json.loads(call(client, 'sim/truth').message)
+    assert truth['world'] == 'realistic' and truth['board_placement']['index'] == 0
+    assert set(truth['light']) == {'exposure', 'white_balance'}
+    assert all(25.0 <= o['size_mm'] <= 40.0 and 0.0 <= o['yaw_deg'] < 360.0
+               for o in truth['objects'])
+    assert call(client, 'sim/show_board', True).success
+    assert json.loads(call(client, 'sim/truth').message)['board_placement'] is None
+
+
+def test_an_unknown_world_is_refused(ros_context, tmp_path):
+    with pytest.raises(StartupError, match="world must be 'ideal' or 'realistic'"):
+        SimCellNode(context=ros_context, parameter_overrides=[
+            Parameter('world', value='mars'),
+            Parameter('emulator_link', value=str(tmp_path / 'arm'))])

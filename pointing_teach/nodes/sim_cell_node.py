@@ -12,12 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``sim_cell`` node: a simulated top-down camera and an emulated Magician sharing one world.
+"""The ``sim_cell`` node: a simulated camera and an emulated Magician sharing one world.
 
 It replaces both pieces of hardware: ``image_raw`` shows the simulated table, ``camera_info``
-beside it the simulated camera's true intrinsics, and the emulated arm's pty (symlinked at
-``emulator_link``) is what the ``dobot`` node opens as its port. When the emulated cup switches
-on over an object the object is attached and moves with the tool.
+beside it the simulated camera's true intrinsics and lens distortion, and the emulated arm's pty
+(symlinked at ``emulator_link``) is what the ``dobot`` node opens as its port. When the emulated
+cup switches on over an object the object is attached and moves with the tool. ``world`` picks
+the ideal world (a camera almost straight down at the model's training scale, upright objects,
+one light) or the realistic one (a tilted wide-angle webcam, objects of a size in mm at any yaw,
+drifting light); the camera_*, lens, light and object parameters shape only the realistic one.
 """
 
 import json
@@ -36,12 +39,21 @@ from pointing_teach.nodes.image_codec import array_to_image
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot.emulator import MagicianEmulator
-from pointing_teach.sim.world import SimWorld
+from pointing_teach.sim.camera import Mount, VirtualCamera
+from pointing_teach.sim.world import Realism, SimWorld
+
+WORLDS = ('ideal', 'realistic')
+# Frames per second of each world's camera: a webcam's 30, and the ideal world's lighter 10.
+WORLD_FPS = {'ideal': 10.0, 'realistic': 30.0}
+_MOUNT, _REALISM = Mount(), Realism()
 
 
 READ_ONLY = {'read_only': True}
 PARAMETERS: ParameterTable = {
-    'fps': (10.0, 'Rate of the simulated camera, Hz', READ_ONLY),
+    'world': ('ideal', "The simulated world: 'ideal' (today's easy one) or 'realistic'",
+              READ_ONLY),
+    'fps': (0.0, "Rate of the simulated camera, Hz (0 = the world's: ideal 10, realistic 30)",
+            READ_ONLY),
     'frame_id': ('camera_optical', 'frame_id of the published images', READ_ONLY),
     'seed': (0, 'Seed of the world: layout, pointing, shuffles, noise', READ_ONLY),
     'split': ('test', "Emoji split on the table: 'test' (held out from training) or 'train'",
@@ -51,6 +63,33 @@ PARAMETERS: ParameterTable = {
                       '$ROS_HOME/pointing_teach/sim_magician)', READ_ONLY),
     'emulator_time_scale': (1.0, 'Emulated motion time factor (1.0 real time, 0.1 ten times '
                             'faster)', READ_ONLY),
+    'image_width': (_MOUNT.size[0], 'Realistic world: frame width, px', READ_ONLY),
+    'image_height': (_MOUNT.size[1], 'Realistic world: frame height, px', READ_ONLY),
+    'camera_height_mm': (_MOUNT.height_mm, 'Realistic world: camera height above the table '
+                         'where its optical axis meets it, mm', READ_ONLY),
+    'camera_tilt_deg': (_MOUNT.tilt_deg, 'Realistic world: camera tilt off vertical, deg (0-60)',
+                        READ_ONLY),
+    'camera_fov_deg': (_MOUNT.fov_deg, "Realistic world: the pinhole's horizontal field of "
+                       'view, deg (the barrel lens sees more at the corners)', READ_ONLY),
+    'camera_centre_mm': (list(_MOUNT.centre_mm), 'Realistic world: robot (x, y) where the '
+                         'optical axis meets the table, mm', READ_ONLY),
+    'lens_distortion': (list(_MOUNT.distortion), 'Realistic world: plumb_bob k1, k2, p1, p2, k3 '
+                        'of the lens (published on camera_info)', READ_ONLY),
+    'object_size_mm': (list(_REALISM.object_size_mm), "Realistic world: range of the objects' "
+                       'longer side, mm', READ_ONLY),
+    'exposure_drift': (_REALISM.exposure_drift, "Realistic world: the light's exposure changes "
+                       'by up to this factor between scenes (0.3 = +-30 %)', READ_ONLY),
+    'white_balance_drift': (_REALISM.white_balance_drift, 'Realistic world: each colour '
+                            "channel's gain changes by up to this factor between scenes",
+                            READ_ONLY),
+    'vignetting': (_REALISM.vignetting, 'Realistic world: light lost at the frame corners '
+                   '(0-1)', READ_ONLY),
+    'shot_noise': (_REALISM.shot_noise, "Realistic world: sensor noise's growth with "
+                   'brightness (sigma += shot_noise * sqrt(level))', READ_ONLY),
+    'hand_shadow': (_REALISM.shadow, "Realistic world: light taken by the hand's soft shadow "
+                    '(0-1)', READ_ONLY),
+    'jpeg_quality': (_REALISM.jpeg_quality, 'Realistic world: 1-100 compresses each frame as '
+                     'an MJPEG webcam does, 0 off', READ_ONLY),
 }
 USAGE = NodeUsage('sim_cell', __doc__, PARAMETERS)
 
@@ -70,7 +109,13 @@ class SimCellNode(GuardedNode):
         split = str(self.get_parameter('split').value)
         if split not in ('test', 'train'):
             raise StartupError("split must be 'test' or 'train', not %r" % split)
+        world = str(self.get_parameter('world').value)
+        if world not in WORLDS:
+            raise StartupError('world must be %s, not %r'
+                               % (' or '.join(map(repr, WORLDS)), world))
         try:
+            realism = self._realism() if world == 'realistic' else None
+            camera = VirtualCamera.mounted(self._mount()) if realism else VirtualCamera()
             self.emulator = MagicianEmulator(
                 time_scale=float(self.get_parameter('emulator_time_scale').value),
                 link=self._prepare_link(str(self.get_parameter('emulator_link').value)
@@ -78,10 +123,10 @@ class SimCellNode(GuardedNode):
             self.world = SimWorld.from_font(
                 split, seed=int(self.get_parameter('seed').value),
                 noise_sigma=float(self.get_parameter('noise_sigma').value), draw_tool=True,
-                tool_pose_source=lambda: self.emulator.pose)
+                tool_pose_source=lambda: self.emulator.pose, camera=camera, realism=realism)
             self.emulator.suction_listeners.append(self.world.on_suction_change)
             self.port = self.emulator.start()
-        except (OSError, ValueError, RuntimeError) as error:
+        except (OSError, ValueError, TypeError, RuntimeError) as error:
             raise StartupError('cannot start the simulated cell: %s' % error) from None
         self._frame_id = str(self.get_parameter('frame_id').value)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
@@ -90,16 +135,40 @@ class SimCellNode(GuardedNode):
         self._info_publisher = self.create_publisher(CameraInfo, 'camera_info', qos)
         self._calibration = self.world.camera.calibration()
         group = MutuallyExclusiveCallbackGroup()
-        self.create_timer(1.0 / float(self.get_parameter('fps').value), self._publish,
-                          callback_group=group)
+        fps = float(self.get_parameter('fps').value) or WORLD_FPS[world]
+        if fps < 0:
+            raise StartupError("fps must be positive (or 0 for the world's rate), not %g" % fps)
+        self.timer_period_s = 1.0 / fps
+        self.create_timer(self.timer_period_s, self._publish, callback_group=group)
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, 'sim/point_at', self._point_at, callback_group=services)
         self.create_service(Trigger, 'sim/shuffle', self._shuffle, callback_group=services)
         self.create_service(SetBool, 'sim/show_board', self._show_board,
                             callback_group=services)
         self.create_service(Trigger, 'sim/truth', self._truth, callback_group=services)
-        self.get_logger().info('simulated cell up: camera on %s, emulated Magician on %s' % (
-            self._publisher.topic_name, self.port))
+        self.create_service(Trigger, 'sim/move_board', self._move_board, callback_group=services)
+        self.get_logger().info('simulated cell up: the %s world, camera on %s at %g Hz, emulated '
+                               'Magician on %s' % (world, self._publisher.topic_name, fps,
+                                                   self.port))
+
+    def _mount(self) -> Mount:
+        value = self.get_parameter
+        return Mount(size=(int(value('image_width').value), int(value('image_height').value)),
+                     height_mm=float(value('camera_height_mm').value),
+                     tilt_deg=float(value('camera_tilt_deg').value),
+                     fov_deg=float(value('camera_fov_deg').value),
+                     centre_mm=tuple(float(v) for v in value('camera_centre_mm').value),
+                     distortion=tuple(float(v) for v in value('lens_distortion').value))
+
+    def _realism(self) -> Realism:
+        value = self.get_parameter
+        return Realism(object_size_mm=tuple(float(v) for v in value('object_size_mm').value),
+                       exposure_drift=float(value('exposure_drift').value),
+                       white_balance_drift=float(value('white_balance_drift').value),
+                       vignetting=float(value('vignetting').value),
+                       shot_noise=float(value('shot_noise').value),
+                       jpeg_quality=int(value('jpeg_quality').value),
+                       shadow=float(value('hand_shadow').value))
 
     @staticmethod
     def _prepare_link(link: str) -> str:
@@ -143,6 +212,18 @@ class SimCellNode(GuardedNode):
         self.world.show_board(request.data)
         response.success = True
         response.message = 'chessboard %s' % ('on the table' if request.data else 'taken away')
+        return response
+
+    def _move_board(self, request: Trigger.Request, response: Trigger.Response):
+        try:
+            index, placement = self.world.move_board()
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.success = True
+        response.message = ('chessboard held at view %d of %d: turned %.0f deg, tilted %.0f deg '
+                            'out of the table' % (index + 1, len(self.world.board_placements),
+                                                  placement.yaw_deg, placement.tilt_deg))
         return response
 
     def _truth(self, request: Trigger.Request, response: Trigger.Response):
