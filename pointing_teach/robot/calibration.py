@@ -434,18 +434,46 @@ def find_board_corners(image: np.ndarray, board: BoardSpec) -> np.ndarray:
     return grid.reshape(-1, 2).copy()
 
 
+def refined_board_corners(image: np.ndarray, board: BoardSpec) -> np.ndarray:
+    """Return :func:`find_board_corners` refined to subpixel by ``cv2.cornerSubPix``.
+
+    findChessboardCornersSB is good to ~0.1 px, with outliers near 1 px on a steeply seen board;
+    refined, the simulated views' corners are within ~0.07 px RMS of the truth.
+    """
+    corners = find_board_corners(image, board)
+    grid = corners.reshape(board.rows, board.cols, 2)
+    side = min(np.linalg.norm(np.diff(grid, axis=0), axis=2).min(),
+               np.linalg.norm(np.diff(grid, axis=1), axis=2).min())
+    half = int(max(2, min(5, side // 5)))  # the search window stays inside one square
+    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 50, 1e-4)
+    refined = cv2.cornerSubPix(_grey(image), (corners - 0.5).astype(np.float32).reshape(-1, 1, 2),
+                               (half, half), (-1, -1), criteria)
+    return refined.reshape(-1, 2).astype(np.float64) + 0.5
+
+
 def calibrate_from_image(image: np.ndarray, board: BoardSpec, pose: BoardPose,
-                         max_rms_mm: float = DEFAULT_MAX_RMS_MM) -> Calibration:
+                         max_rms_mm: float = DEFAULT_MAX_RMS_MM,
+                         camera: Optional[CameraCalibration] = None) -> Calibration:
     """Calibrate from one image of the board lying flat on the table at ``pose``.
 
-    ``image`` is (H, W) or (H, W, 3) uint8, any channel order. Raises CalibrationError when no
-    board is found, its orientation cannot be told, or the fit is degenerate or poor.
+    ``image`` is (H, W) or (H, W, 3) uint8, any channel order. With ``camera`` (the intrinsics
+    and lens distortion) the corners are refined to subpixel and undistorted before the fit, and
+    the calibration keeps the camera (see :class:`Calibration`). Raises CalibrationError when no
+    board is found, its orientation cannot be told, the camera is for another image size, or the
+    fit is degenerate or poor.
     """
-    pixels = find_board_corners(image, board)
-    robots = pose.board_to_robot(board.corner_points_mm())
     height, width = np.asarray(image).shape[:2]
+    if camera is None:
+        pixels = find_board_corners(image, board)
+    elif (camera.width, camera.height) != (width, height):
+        raise CalibrationError('the camera intrinsics are for %dx%d images but this one is %dx%d: '
+                               'calibrate the camera at this size'
+                               % (camera.width, camera.height, width, height))
+    else:
+        pixels = camera.undistort_pixels(refined_board_corners(image, board))
+    robots = pose.board_to_robot(board.corner_points_mm())
     calibration = calibrate_from_pairs(pixels, robots, max_rms_mm, 'chessboard', (width, height))
-    return dataclasses.replace(calibration, board=board, board_pose=pose)
+    return dataclasses.replace(calibration, board=board, board_pose=pose, camera=camera)
 
 
 def render_chessboard(board: BoardSpec, px_per_mm: float = 4.0,
