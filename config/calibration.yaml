@@ -11,3 +11,10 @@ calibration:
     max_rms_mm: 2.0                 # a worse fit is refused; the previous calibration stays
     table_z_mm: -40.0               # z of object_position: the table in magician_base
     max_image_age_s: 2.0
+    # Intrinsics (calibration/add_view, calibration/calibrate_camera):
+    camera_name: camera             # camera_name in the YAML, ${NAME} below
+    camera_info_file: ${ROS_HOME}/camera_info/${NAME}.yaml  # the camera node's camera_info_url reads it
+    use_camera_info: true           # no own intrinsics yet: use the camera_info topic's
+    min_views: 8                    # calibrate_camera needs at least this many board views
+    view_min_change_px: 20.0        # a view this close to an earlier one is refused
+    max_reprojection_px: 1.0        # a worse intrinsics fit is refused

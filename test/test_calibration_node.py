@@ -34,6 +34,7 @@ class Rig:
     def __init__(self, context, executor, spin_until, call, calibration_file, **parameters):
         self.spin_until = spin_until
         self._call = call
+        parameters.setdefault('camera_info_file', str(calibration_file.parent / 'camera.yaml'))
         overrides = [Parameter('calibration_file', value=str(calibration_file))] + [
             Parameter(name, value=value) for name, value in parameters.items()]
         self.node = CalibrationNode(context=context, parameter_overrides=overrides)
@@ -173,7 +174,8 @@ def test_a_saved_calibration_is_loaded_at_start(ros_context, executor, spin_unti
     executor.remove_node(first.node)
     first.node.destroy_node()
     second = CalibrationNode(context=ros_context, parameter_overrides=[
-        Parameter('calibration_file', value=str(path))])
+        Parameter('calibration_file', value=str(path)),
+        Parameter('camera_info_file', value=str(tmp_path / 'camera.yaml'))])
     assert second.calibration is not None
     assert second.calibration.rms_error_mm <= 1.0
     second.destroy_node()
@@ -194,3 +196,89 @@ def test_manual_point_pairs(ros_context, executor, spin_until, call, tmp_path):
     pairs_file.write_text(yaml.safe_dump({'pairs': pairs[:3]}))
     response = rig.calibrate()
     assert not response.success and 'too few' in response.message
+
+
+def _fresh_frame(rig: Rig, frames: int = 2) -> None:
+    """Wait until the node holds a frame rendered after the last change to the world."""
+    for _ in range(frames):
+        before = rig.node.latest.received_at
+        assert rig.spin_until(lambda: rig.node.latest.received_at != before, timeout=10.0)
+
+
+def test_intrinsics_from_the_realistic_sim_cell_then_the_table_through_them(
+        ros_context, executor, spin_until, call, tmp_path, monkeypatch):
+    """Calibrate the realistic world's camera over rclpy; the YAML is the camera node's."""
+    from pointing_teach import camera_info
+    from pointing_teach.nodes.sim_cell_node import SimCellNode
+
+    monkeypatch.setenv('ROS_HOME', str(tmp_path))
+    sim = SimCellNode(context=ros_context, parameter_overrides=[
+        Parameter('emulator_link', value=str(tmp_path / 'arm')),
+        Parameter('world', value='realistic'), Parameter('fps', value=10.0)])
+    executor.add_node(sim)
+    # The default camera_info_file: where the camera node's camera_info_url points.
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'calibration.yaml',
+              camera_info_file='${ROS_HOME}/camera_info/${NAME}.yaml', min_views=8,
+              use_camera_info=False)
+    _fresh_frame(rig)
+    refused = call(rig.client, 'calibration/add_view')
+    assert not refused.success and 'no 9x6 inner-corner chessboard' in refused.message
+    response = call(rig.client, 'calibration/calibrate_camera')
+    assert not response.success and '0 views of the board, at least 8' in response.message
+    for count in range(1, 9):
+        assert call(rig.client, 'sim/move_board').success
+        _fresh_frame(rig)
+        response = call(rig.client, 'calibration/add_view')
+        assert response.success and response.message.startswith('view %d added' % count), (
+            response.message)
+    assert 'enough for calibrate_camera' in response.message
+    again = call(rig.client, 'calibration/add_view')
+    assert not again.success and 'too like view 8' in again.message
+    response = call(rig.client, 'calibration/calibrate_camera')
+    assert response.success, response.message
+    rms = float(response.message.split('reprojection RMS ')[1].split(' px')[0])
+    assert rms <= 0.5
+    path = tmp_path / 'camera_info' / 'camera.yaml'
+    assert str(path) in response.message
+    # The camera node's loader reads what was written, at its documented camera_info_url.
+    written = camera_info.load(camera_info.resolve_url(
+        'file://${ROS_HOME}/camera_info/${NAME}.yaml', 'camera'))
+    truth = sim.world.camera.calibration()
+    assert written.k[0] == pytest.approx(truth.k[0], rel=0.03)
+    assert written.d[0] == pytest.approx(truth.d[0], abs=0.03)
+
+    assert call(rig.client, 'sim/show_board', True).success
+    _fresh_frame(rig)
+    response = call(rig.client, 'calibrate')
+    assert response.success and 'intrinsics: calibrated' in response.message, response.message
+    assert yaml.safe_load((tmp_path / 'calibration.yaml').read_text())['camera'] is not None
+    # Table points across the view, seen through the lens, come out where they are.
+    for x_mm, y_mm in [(150.0, -200.0), (250.0, 0.0), (300.0, 150.0)]:
+        u, v = sim.world.camera.robots_to_image([[x_mm, y_mm]])[0]
+        position = rig.convert(u, v)
+        assert position.point.x == pytest.approx(x_mm / 1000.0, abs=0.001)
+        assert position.point.y == pytest.approx(y_mm / 1000.0, abs=0.001)
+    assert call(rig.client, 'calibration/clear_views').message == '8 views forgotten'
+
+
+def test_the_camera_info_topic_gives_the_intrinsics_without_an_own_calibration(
+        ros_context, executor, spin_until, call, tmp_path):
+    from pointing_teach.nodes.sim_cell_node import SimCellNode
+
+    sim = SimCellNode(context=ros_context, parameter_overrides=[
+        Parameter('emulator_link', value=str(tmp_path / 'arm')),
+        Parameter('world', value='realistic'), Parameter('fps', value=10.0)])
+    executor.add_node(sim)
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'calibration.yaml')
+    assert call(rig.client, 'sim/show_board', True).success
+    _fresh_frame(rig)
+    assert spin_until(lambda: rig.node.intrinsics()[0] is not None, timeout=10.0)
+    response = call(rig.client, 'calibrate')
+    assert response.success and 'intrinsics: the camera_info topic' in response.message
+    assert rig.node.calibration.camera == sim.world.camera.calibration('camera')
+    u, v = sim.world.camera.robots_to_image([[180.0, 160.0]])[0]
+    position = rig.convert(u, v)
+    assert position.point.x == pytest.approx(0.180, abs=0.001)
+    assert position.point.y == pytest.approx(0.160, abs=0.001)
+    rig.node.set_parameters([Parameter('use_camera_info', value=False)])
+    assert rig.node.intrinsics() == (None, 'none (the table fit is on raw pixels)')

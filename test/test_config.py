@@ -45,7 +45,7 @@ OVERRIDES = {
     'sim_cell': {'emulator_link': 'LINK'},
     'localizer': {'library_dir': 'LIBRARY'},
     'finder': {'library_dir': 'LIBRARY'},
-    'calibration': {'calibration_file': 'CALIBRATION'},
+    'calibration': {'calibration_file': 'CALIBRATION', 'camera_info_file': 'CAMERA_INFO'},
     'console': {'port': 0},  # 0: the tests may run beside a cell
 }
 

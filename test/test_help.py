@@ -131,7 +131,8 @@ def test_help_lists_exactly_what_the_nodes_declare(ros_context, tiny_model, tmp_
         'finder': lambda: FinderNode(model=tiny_model, context=ros_context,
                                      parameter_overrides=[library]),
         'calibration': lambda: CalibrationNode(context=ros_context, parameter_overrides=[
-            Parameter('calibration_file', value=str(tmp_path / 'calibration.yaml'))]),
+            Parameter('calibration_file', value=str(tmp_path / 'calibration.yaml')),
+            Parameter('camera_info_file', value=str(tmp_path / 'camera.yaml'))]),
         'dobot': lambda: DobotNode(context=ros_context, parameter_overrides=[
             Parameter('port', value=str(tmp_path / 'no-such-port'))]),
         'sim_cell': lambda: SimCellNode(context=ros_context, parameter_overrides=[

@@ -12,27 +12,42 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``calibration`` node: ``calibrate`` on a chessboard; object pixels to robot positions.
+"""The ``calibration`` node: the camera's intrinsics and the table plane from a chessboard.
 
-Parameters are in the core's units (mm, degrees, named with their unit); ``object_position`` is
-in metres in ``magician_base`` (REP-103).
+``calibration/add_view`` takes the latest frame's view of the board and
+``calibration/calibrate_camera`` computes K and the lens distortion from the views, as
+camera_calibration's capture and calibrate buttons do, and writes camera_info_manager's YAML
+(``camera_info_file``, which the camera node's ``camera_info_url`` reads). ``calibrate`` fits the
+table plane to the board lying at its pose, on undistorted corners when intrinsics are known
+(this node's own, else the ``camera_info`` topic's with ``use_camera_info``), and
+``object_pixel`` becomes ``object_position`` through it. Parameters are in the core's units
+(mm, degrees, px, named with their unit); ``object_position`` is in metres in ``magician_base``
+(REP-103).
 """
 
+import dataclasses
+import os
 import threading
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from sensor_msgs.msg import CameraInfo
 from std_srvs.srv import Trigger
 
+from pointing_teach import camera_info
+from pointing_teach.camera_info import CameraCalibration, CameraInfoError
+from pointing_teach.nodes.camera_info_message import from_camera_info
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.latest_image import LatestImage, NoImage
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
-from pointing_teach.nodes.runtime import run_node
+from pointing_teach.nodes.runtime import run_node, StartupError
 from pointing_teach.robot.calibration import (
     BoardPose, BoardSpec, Calibration, calibrate_from_image, calibrate_from_pairs,
     CalibrationError, default_calibration_path, FRAME, load_point_pairs)
+from pointing_teach.robot.intrinsics import (BoardViews, DEFAULT_MAX_RMS_PX,
+                                             DEFAULT_MIN_CHANGE_PX, DEFAULT_MIN_VIEWS)
 
 
 _BOARD, _POSE = BoardSpec(), BoardPose()
@@ -53,6 +68,19 @@ PARAMETERS: ParameterTable = {
     'table_z_mm': (-40.0, 'Height of the table plane in magician_base, mm: z of '
                    'object_position', {}),
     'max_image_age_s': (2.0, 'A latest image older than this is refused, s', {}),
+    'camera_name': ('camera', 'Name of the camera: camera_name in the intrinsics file, ${NAME} '
+                    'in camera_info_file', {'read_only': True}),
+    'camera_info_file': ('${ROS_HOME}/camera_info/${NAME}.yaml', 'Where calibrate_camera '
+                         "writes the intrinsics (camera_info_manager's YAML, what the camera "
+                         "node's camera_info_url reads) and whence they are loaded at start; "
+                         '${ROS_HOME} and ${NAME} expanded', {'read_only': True}),
+    'use_camera_info': (True, 'Without intrinsics of its own (no camera_info_file yet), use '
+                        "those on the camera_info topic (the camera's or sim_cell's)", {}),
+    'min_views': (DEFAULT_MIN_VIEWS, 'Board views calibrate_camera needs at least', {}),
+    'view_min_change_px': (DEFAULT_MIN_CHANGE_PX, 'add_view refuses a view whose corners moved '
+                           'less than this on average from an earlier view, px', {}),
+    'max_reprojection_px': (DEFAULT_MAX_RMS_PX, 'calibrate_camera refuses a fit with a larger '
+                            'RMS reprojection error, px', {}),
 }
 USAGE = NodeUsage('calibration', __doc__, PARAMETERS)
 
@@ -75,12 +103,29 @@ class CalibrationNode(GuardedNode):
                 self._path, self._calibration.rms_error_mm))
         except CalibrationError as error:
             self.get_logger().warning(str(error))
+        self._camera_name = str(self.get_parameter('camera_name').value)
+        try:
+            self._intrinsics_path = str(camera_info.resolve_url(
+                str(self.get_parameter('camera_info_file').value), self._camera_name))
+        except CameraInfoError as error:
+            raise StartupError(str(error)) from None
+        self._own: Optional[CameraCalibration] = self._load_intrinsics()
+        self._camera_info: Optional[CameraInfo] = None
+        self._intrinsics_said = ''
+        self._views: Optional[BoardViews] = None
 
         group = MutuallyExclusiveCallbackGroup()
         self.latest = LatestImage(self)
         self._position = self.create_publisher(PointStamped, 'object_position', 10)
         self.create_subscription(PointStamped, 'object_pixel', self._convert, 10)
+        self.create_subscription(CameraInfo, 'camera_info', self._keep_camera_info, 2)
         self.create_service(Trigger, 'calibrate', self._calibrate, callback_group=group)
+        self.create_service(Trigger, 'calibration/add_view', self._add_view,
+                            callback_group=group)
+        self.create_service(Trigger, 'calibration/calibrate_camera', self._calibrate_camera,
+                            callback_group=group)
+        self.create_service(Trigger, 'calibration/clear_views', self._clear_views,
+                            callback_group=group)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self._publish_diagnostics)
 
@@ -90,27 +135,133 @@ class CalibrationNode(GuardedNode):
         with self._lock:
             return self._calibration
 
+    # Intrinsics.
+
+    def _load_intrinsics(self) -> Optional[CameraCalibration]:
+        """Return the intrinsics in camera_info_file, or None (said once) without a usable one."""
+        if not os.path.exists(self._intrinsics_path):
+            topic = ("the camera_info topic's are used" if self.get_parameter(
+                'use_camera_info').value else 'none: use_camera_info is false')
+            self.get_logger().info('no camera intrinsics at %s yet: calibrate_camera writes them; '
+                                   'until then %s' % (self._intrinsics_path, topic))
+            return None
+        try:
+            intrinsics = camera_info.load(self._intrinsics_path)
+        except CameraInfoError as error:
+            self.get_logger().warning('%s: ignored, calibrate_camera writes a new one' % error)
+            return None
+        self.get_logger().info('camera intrinsics loaded from %s' % self._intrinsics_path)
+        return intrinsics
+
+    def _keep_camera_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self._camera_info = msg
+
+    def intrinsics(self) -> Tuple[Optional[CameraCalibration], str]:
+        """Return the intrinsics in force and where they come from; logs a change once."""
+        with self._lock:
+            own, message = self._own, self._camera_info
+        intrinsics, source = None, 'none (the table fit is on raw pixels)'
+        if own is not None:
+            intrinsics, source = own, 'calibrated, %s' % self._intrinsics_path
+        elif message is not None and self.get_parameter('use_camera_info').value:
+            try:
+                intrinsics = from_camera_info(message, self._camera_name)
+                source = 'the camera_info topic'
+            except CameraInfoError as error:
+                source = 'none (camera_info holds no calibration: %s)' % error
+        if source != self._intrinsics_said:
+            self._intrinsics_said = source
+            self.get_logger().info('camera intrinsics in use: %s' % source)
+        return intrinsics, source
+
+    def _latest_rgb(self):
+        try:
+            return self.latest.get(float(self.get_parameter('max_image_age_s').value)).rgb
+        except NoImage as error:
+            raise CalibrationError(str(error)) from None
+
+    def _add_view(self, request: Trigger.Request, response: Trigger.Response):
+        board, _ = self._board()
+        needed = int(self.get_parameter('min_views').value)
+        try:
+            if self._views is not None and self._views.board != board and len(self._views):
+                raise CalibrationError('the board parameters changed since the first view: call '
+                                       'calibration/clear_views to start over with this board')
+            if self._views is None or self._views.board != board:
+                self._views = BoardViews(board)
+            self._views.min_change_px = float(self.get_parameter('view_min_change_px').value)
+            count = self._views.add(self._latest_rgb())
+        except CalibrationError as error:
+            response.success, response.message = False, 'view refused: %s' % error
+            return response
+        response.success = True
+        response.message = 'view %d added: %s' % (count, (
+            'enough for calibrate_camera (%d needed; more views, other places and tilts, do '
+            'better)' % needed if count >= needed else
+            '%d more needed for calibrate_camera' % (needed - count)))
+        return response
+
+    def _calibrate_camera(self, request: Trigger.Request, response: Trigger.Response):
+        views = self._views or BoardViews(self._board()[0])
+        views.min_views = int(self.get_parameter('min_views').value)
+        try:
+            result = views.calibrate(self._camera_name,
+                                     float(self.get_parameter('max_reprojection_px').value))
+            camera_info.save(result.camera, self._intrinsics_path)
+        except (CalibrationError, OSError) as error:
+            response.success = False
+            response.message = 'camera calibration failed, the previous intrinsics stay: %s' % (
+                error)
+            return response
+        with self._lock:
+            self._own = result.camera
+        k, d = result.camera.k, result.camera.d
+        worst = max(range(len(result.view_rms_px)), key=result.view_rms_px.__getitem__)
+        response.success = True
+        response.message = (
+            'camera calibrated from %d views: reprojection RMS %.3f px (worst view %d, %.3f px); '
+            'fx %.1f fy %.1f cx %.1f cy %.1f px, k1 %.4f k2 %.4f p1 %.5f p2 %.5f; saved to %s; '
+            'call calibrate with the board at its pose to fit the table plane through them'
+            % (len(result.view_rms_px), result.rms_px, worst + 1, result.view_rms_px[worst],
+               k[0], k[4], k[2], k[5], *d[:4], self._intrinsics_path))
+        self.get_logger().info(response.message)
+        self.intrinsics()
+        return response
+
+    def _clear_views(self, request: Trigger.Request, response: Trigger.Response):
+        count = len(self._views) if self._views is not None else 0
+        self._views = None
+        response.success = True
+        response.message = '%d view%s forgotten' % (count, '' if count == 1 else 's')
+        return response
+
+    # The table plane.
+
     def _board(self):
         cols, rows = (int(v) for v in self.get_parameter('board_inner_corners').value)
         origin = tuple(float(v) for v in self.get_parameter('board_origin_mm').value)
         return (BoardSpec(cols, rows, float(self.get_parameter('square_mm').value)),
                 BoardPose(origin, float(self.get_parameter('board_yaw_deg').value)))
 
-    def _make_calibration(self) -> Calibration:
+    def _make_calibration(self, camera: Optional[CameraCalibration]) -> Calibration:
         max_rms = float(self.get_parameter('max_rms_mm').value)
         pairs_file = str(self.get_parameter('point_pairs_file').value)
         if pairs_file:
-            return calibrate_from_pairs(*load_point_pairs(pairs_file), max_rms_mm=max_rms)
-        try:
-            image = self.latest.get(float(self.get_parameter('max_image_age_s').value))
-        except NoImage as error:
-            raise CalibrationError(str(error)) from None
+            pixels, robots = load_point_pairs(pairs_file)
+            if camera is None:
+                return calibrate_from_pairs(pixels, robots, max_rms_mm=max_rms)
+            calibration = calibrate_from_pairs(camera.undistort_pixels(pixels), robots,
+                                               max_rms_mm=max_rms)
+            return dataclasses.replace(calibration, camera=camera)
         board, pose = self._board()
-        return calibrate_from_image(image.rgb, board, pose, max_rms_mm=max_rms)
+        return calibrate_from_image(self._latest_rgb(), board, pose, max_rms_mm=max_rms,
+                                    camera=camera)
 
     def _calibrate(self, request: Trigger.Request, response: Trigger.Response):
+        camera, source = self.intrinsics()
         try:
-            calibration = self._make_calibration()
+            calibration = self._make_calibration(camera)
             calibration.save(self._path)
         except (CalibrationError, ValueError, OSError) as error:
             response.success = False
@@ -121,8 +272,9 @@ class CalibrationNode(GuardedNode):
         response.success = True
         response.message = (
             'calibrated from %s (%d points): reprojection error RMS %.2f mm, max %.2f mm; '
-            'saved to %s' % (calibration.source, len(calibration.pixel_points),
-                             calibration.rms_error_mm, calibration.max_error_mm, self._path))
+            'intrinsics: %s; saved to %s' % (
+                calibration.source, len(calibration.pixel_points), calibration.rms_error_mm,
+                calibration.max_error_mm, source, self._path))
         self.get_logger().info(response.message)
         return response
 

@@ -29,3 +29,15 @@ def to_camera_info(calibration: CameraCalibration, header: Header) -> CameraInfo
     return CameraInfo(header=header, width=calibration.width, height=calibration.height,
                       distortion_model=calibration.distortion_model, d=list(calibration.d),
                       k=calibration.k, r=calibration.r, p=calibration.p)
+
+
+def from_camera_info(msg: CameraInfo, camera_name: str = 'camera') -> CameraCalibration:
+    """Return the calibration a CameraInfo carries; CameraInfoError when it holds none.
+
+    An uncalibrated camera publishes K all zeros, which CameraCalibration refuses.
+    """
+    return CameraCalibration(width=int(msg.width), height=int(msg.height),
+                             camera_name=camera_name, k=tuple(float(v) for v in msg.k),
+                             distortion_model=str(msg.distortion_model),
+                             d=tuple(float(v) for v in msg.d), r=tuple(float(v) for v in msg.r),
+                             p=tuple(float(v) for v in msg.p))
