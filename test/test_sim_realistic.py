@@ -22,7 +22,7 @@ import pytest
 
 from pointing_teach.robot.calibration import apply_homography
 from pointing_teach.sim.camera import Mount, VirtualCamera
-from pointing_teach.sim.optics import Lens, Light, Sensor
+from pointing_teach.sim.optics import expose, gain_map, Lens, Light, NoiseBank, Sensor
 from pointing_teach.sim.world import Realism, SimWorld, TableLayout
 from pointing_teach.vision import assets
 
@@ -121,13 +121,18 @@ def test_vignetting_darkens_the_corners_and_noise_grows_with_light():
     falloff = sensor.falloff((640, 480))
     assert falloff[240, 320, 0] == pytest.approx(1.0, abs=1e-3)
     assert falloff[0, 0, 0] == pytest.approx(0.65, abs=0.01)
-    from pointing_teach.sim.optics import expose
     flat = np.full((480, 640, 3), 200, np.uint8)
     rng = np.random.default_rng(0)
-    image = expose(flat, Light(), Sensor(noise_sigma=1.0, shot_noise=0.5),
-                   np.ones((480, 640, 1), np.float32), rng).astype(float)
-    assert image.std() == pytest.approx(1.0 + 0.5 * math.sqrt(200), rel=0.1)
-    compressed = expose(flat, Light(), Sensor(jpeg_quality=30), falloff, rng)
+    bank = NoiseBank(rng, flat.shape)
+    unlit = gain_map(Light(), np.ones((480, 640, 1), np.float32))
+    image = expose(flat, unlit, Sensor(noise_sigma=1.0, shot_noise=0.5), bank.draw(rng))
+    assert image.astype(float).std() == pytest.approx(1.0 + 0.5 * math.sqrt(200), rel=0.1)
+    # Each frame's noise is another: a shifted field, not the last frame's.
+    assert np.abs(bank.draw(rng) - bank.draw(rng)).mean() > 1.0
+    vignetted = expose(flat, gain_map(Light(exposure=0.5), falloff), Sensor(noise_sigma=0.0),
+                       np.zeros(flat.shape, np.float32))
+    assert vignetted[240, 320, 0] == 100 and vignetted[0, 0, 0] == 65
+    compressed = expose(flat, unlit, Sensor(jpeg_quality=30), bank.draw(rng))
     assert compressed.shape == flat.shape and compressed.dtype == np.uint8
 
 

@@ -19,7 +19,8 @@ camera's frame (a barrel lens sees beyond the pinhole's frame at its corners); :
 turns that into the frame the lens forms, with one ``cv2.remap`` whose maps come from
 :meth:`CameraCalibration.undistort_pixels` of the frame's pixel grid, computed once.
 :class:`Light` is one scene's exposure and white balance; :func:`expose` applies it with the
-lens's vignetting, sensor noise and an optional JPEG round trip (a UVC camera's MJPEG stream).
+lens's vignetting (:func:`gain_map`), sensor noise (:class:`NoiseBank`) and an optional JPEG
+round trip (a UVC camera's MJPEG stream).
 Pixels follow the cell's convention: pixel centres at +0.5.
 """
 
@@ -123,14 +124,39 @@ class Sensor:
         return (1.0 - self.vignetting * radius2)[:, :, None].astype(np.float32)
 
 
-def expose(frame: np.ndarray, light: Light, sensor: Sensor, falloff: np.ndarray,
-           rng: np.random.Generator) -> np.ndarray:
-    """Return the (H, W, 3) uint8 RGB frame the sensor records of ``frame`` under ``light``."""
-    gain = (light.exposure * np.asarray(light.white_balance, np.float32))[None, None, :]
-    level = frame.astype(np.float32) * gain * falloff
-    sigma = sensor.noise_sigma + sensor.shot_noise * np.sqrt(np.clip(level, 0, None))
-    noisy = level + rng.standard_normal(level.shape, np.float32) * sigma
-    image = np.clip(noisy + 0.5, 0, 255).astype(np.uint8)
+class NoiseBank:
+    """Unit Gaussian noise fields for frames: a few drawn once, each frame a random shift of one.
+
+    Drawing 640x480x3 normal numbers costs a 30 fps camera more than the rest of a frame; a
+    random shift of one of ``fields`` stored fields is noise no detector can tell from fresh.
+    """
+
+    def __init__(self, rng: np.random.Generator, shape: Tuple[int, int, int],
+                 fields: int = 4) -> None:
+        """Draw ``fields`` fields of ``shape`` (H, W, C) from ``rng``."""
+        self._fields = rng.standard_normal((fields,) + tuple(shape), np.float32)
+
+    def draw(self, rng: np.random.Generator) -> np.ndarray:
+        """Return one field, shifted by a random offset drawn from ``rng``."""
+        index = int(rng.integers(len(self._fields)))
+        height, width = self._fields.shape[1:3]
+        shift = (int(rng.integers(height)), int(rng.integers(width)))
+        return np.roll(self._fields[index], shift, axis=(0, 1))
+
+
+def gain_map(light: Light, falloff: np.ndarray) -> np.ndarray:
+    """Return the (H, W, 3) factor on each pixel: the light's exposure and balance, vignetted."""
+    return falloff * (light.exposure * np.asarray(light.white_balance, np.float32))[None, None, :]
+
+
+def expose(frame: np.ndarray, gain: np.ndarray, sensor: Sensor, noise: np.ndarray) -> np.ndarray:
+    """Return the (H, W, 3) uint8 RGB frame the sensor records of ``frame``.
+
+    ``gain`` is :func:`gain_map`'s, ``noise`` a unit Gaussian field of the frame's shape.
+    """
+    level = frame.astype(np.float32) * gain
+    sigma = sensor.noise_sigma + sensor.shot_noise * np.sqrt(np.maximum(level, 0))
+    image = np.clip(level + noise * sigma + 0.5, 0, 255).astype(np.uint8)
     if sensor.jpeg_quality:
         ok, encoded = cv2.imencode('.jpg', image, [cv2.IMWRITE_JPEG_QUALITY, sensor.jpeg_quality])
         image = cv2.imdecode(encoded, cv2.IMREAD_UNCHANGED) if ok else image

@@ -52,7 +52,7 @@ import numpy as np
 from pointing_teach.robot.calibration import apply_homography, BoardPose, BoardSpec
 from pointing_teach.sim.camera import (board_placements, board_view, BoardPlacement, sheet_view,
                                        VirtualCamera)
-from pointing_teach.sim.optics import expose, Lens, Light, Sensor
+from pointing_teach.sim.optics import expose, gain_map, Lens, Light, NoiseBank, Sensor
 from pointing_teach.vision import assets, scenes
 from pointing_teach.vision.assets import HandSprite, Sprite
 from pointing_teach.vision.scenes import SceneConfig
@@ -209,6 +209,7 @@ class SimWorld:
             self._sensor = Sensor(realism.vignetting, noise_sigma, realism.shot_noise,
                                   realism.jpeg_quality)
             self._falloff = self._sensor.falloff(camera.size)
+            self._noise = NoiseBank(self._noise_rng, (camera.size[1], camera.size[0], 3))
             # The hand keeps the size it has beside a typical object in the training scenes.
             centre = np.mean([layout.x_range_mm, layout.y_range_mm], axis=1)
             self._hand_scale = (float(np.mean(realism.object_size_mm))
@@ -245,6 +246,7 @@ class SimWorld:
         if self.realism is not None:
             self.light = Light.draw(self._light_rng, self.realism.exposure_drift,
                                     self.realism.white_balance_drift)
+            self._gain = gain_map(self.light, self._falloff)
 
     @classmethod
     def from_font(cls, split: str = 'test', **kwargs) -> 'SimWorld':
@@ -612,8 +614,8 @@ class SimWorld:
                     self._pixel(np.array(self._tool[:2]))))
                 cv2.circle(image, centre, _TOOL_MARKER_RADIUS_PX, (128, 128, 128), 1, cv2.LINE_AA)
             if self._lens is not None:
-                return expose(self._lens.form(image), self.light, self._sensor, self._falloff,
-                              self._noise_rng)
+                return expose(self._lens.form(image), self._gain, self._sensor,
+                              self._noise.draw(self._noise_rng))
             noise = self._noise_rng.normal(0.0, self.noise_sigma, image.shape)
         return np.clip(image + noise, 0, 255).astype(np.uint8)
 
