@@ -161,15 +161,22 @@ class CalibrationNode(GuardedNode):
         """Return the intrinsics in force and where they come from; logs a change once."""
         with self._lock:
             own, message = self._own, self._camera_info
-        intrinsics, source = None, 'none (the table fit is on raw pixels)'
+        published: Optional[CameraCalibration] = None
+        problem = ''
+        if message is not None:
+            try:
+                published = from_camera_info(message, self._camera_name)
+            except CameraInfoError as error:
+                problem = ' (camera_info holds no calibration: %s)' % error
+        intrinsics, source = None, 'none (the table fit is on raw pixels)' + problem
         if own is not None:
             intrinsics, source = own, 'calibrated, %s' % self._intrinsics_path
-        elif message is not None and self.get_parameter('use_camera_info').value:
-            try:
-                intrinsics = from_camera_info(message, self._camera_name)
-                source = 'the camera_info topic'
-            except CameraInfoError as error:
-                source = 'none (camera_info holds no calibration: %s)' % error
+            if published is not None and _differ(own, published):
+                source += (' (the camera_info topic publishes another camera: %dx%d, fx %.1f; '
+                           'calibrate_camera again if the camera changed)'
+                           % (published.width, published.height, published.k[0]))
+        elif published is not None and self.get_parameter('use_camera_info').value:
+            intrinsics, source = published, 'the camera_info topic'
         if source != self._intrinsics_said:
             self._intrinsics_said = source
             self.get_logger().info('camera intrinsics in use: %s' % source)
@@ -309,6 +316,12 @@ class CalibrationNode(GuardedNode):
         out.point.x, out.point.y = x_mm / 1000.0, y_mm / 1000.0
         out.point.z = float(self.get_parameter('table_z_mm').value) / 1000.0
         self._position.publish(out)
+
+
+def _differ(own: CameraCalibration, published: CameraCalibration) -> bool:
+    """Whether two intrinsics are of different cameras (size, or focal length by > 5 %)."""
+    return ((own.width, own.height) != (published.width, published.height)
+            or abs(own.k[0] / published.k[0] - 1) > 0.05)
 
 
 def main(args: Optional[List[str]] = None) -> int:

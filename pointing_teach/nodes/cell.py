@@ -70,8 +70,11 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
     """Return per-node parameter overrides that keep a simulated cell's files in ``directory``."""
     base = directory or str(ros_home() / 'pointing_teach' / 'sim')
     library = Parameter('library_dir', value=base + '/objects')
+    # The simulated camera's intrinsics stay apart from a real camera's in ROS_HOME/camera_info.
     return {'localizer': [library], 'finder': [library],
-            'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
+            'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml'),
+                            Parameter('camera_info_file',
+                                      value=base + '/camera_info/${NAME}.yaml')]}
 
 
 def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console: bool = False,

@@ -93,11 +93,11 @@ class Demo:
     """The cell plus a client node driving it."""
 
     def __init__(self, output: str, seed: int, time_scale: float,
-                 weights: Optional[str] = None):
+                 weights: Optional[str] = None, world: str = 'ideal'):
         self.output = output
         overrides = sim_state_overrides(os.path.join(output, 'state'))
         overrides['sim_cell'] = [
-            Parameter('seed', value=seed),
+            Parameter('seed', value=seed), Parameter('world', value=world),
             Parameter('emulator_time_scale', value=time_scale),
             Parameter('emulator_link', value=os.path.join(output, 'state', 'sim_magician'))]
         if weights:
@@ -265,7 +265,7 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
     rclpy.init(args=[])
     demo = None
     try:
-        demo = Demo(args.output, args.seed, args.time_scale, args.weights)
+        demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world)
         calibration = demo.calibrate()
         progress(calibration)
         print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
@@ -291,6 +291,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='folder for the overlays and the cell state (default demo_output)')
     parser.add_argument('--weights', help='model weights file (default: the shipped weights)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated world')
+    parser.add_argument('--world', choices=('ideal', 'realistic'), default='ideal',
+                        help="the simulated world (sim_cell's world parameter, default ideal)")
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
     args = parser.parse_args(argv)
