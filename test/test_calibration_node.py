@@ -282,3 +282,22 @@ def test_the_camera_info_topic_gives_the_intrinsics_without_an_own_calibration(
     assert position.point.y == pytest.approx(0.160, abs=0.001)
     rig.node.set_parameters([Parameter('use_camera_info', value=False)])
     assert rig.node.intrinsics() == (None, 'none (the table fit is on raw pixels)')
+
+
+def test_own_intrinsics_come_first_and_another_published_camera_is_noted(
+        ros_context, executor, spin_until, call, tmp_path):
+    from pointing_teach import camera_info
+    from pointing_teach.camera_info import CameraCalibration
+    from pointing_teach.nodes.sim_cell_node import SimCellNode
+
+    own = CameraCalibration.ideal(640, 480, 500.0)
+    camera_info.save(own, tmp_path / 'camera.yaml')
+    sim = SimCellNode(context=ros_context, parameter_overrides=[
+        Parameter('emulator_link', value=str(tmp_path / 'arm'))])
+    executor.add_node(sim)
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'calibration.yaml')
+    assert rig.node.intrinsics()[0] == own
+    assert spin_until(lambda: 'another camera' in rig.node.intrinsics()[1], timeout=10.0)
+    intrinsics, source = rig.node.intrinsics()
+    assert intrinsics == own and source.startswith('calibrated, %s' % (tmp_path / 'camera.yaml'))
+    assert 'fx 1120.0' in source  # the ideal world's camera, as sim_cell publishes it
