@@ -280,6 +280,14 @@ def test_the_camera_info_topic_gives_the_intrinsics_without_an_own_calibration(
     position = rig.convert(u, v)
     assert position.point.x == pytest.approx(0.180, abs=0.001)
     assert position.point.y == pytest.approx(0.160, abs=0.001)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    statuses = []
+    rig.client.create_subscription(DiagnosticArray, '/diagnostics', statuses.append, 10)
+    assert spin_until(lambda: statuses, timeout=10.0)
+    (status,) = statuses[-1].status
+    assert status.message.endswith('through the camera intrinsics')
+    assert [(v.key, v.value) for v in status.values] == [('intrinsics', 'the camera_info topic')]
     rig.node.set_parameters([Parameter('use_camera_info', value=False)])
     assert rig.node.intrinsics() == (None, 'none (the table fit is on raw pixels)')
 

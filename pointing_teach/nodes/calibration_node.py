@@ -30,9 +30,10 @@ import os
 import threading
 from typing import List, Optional, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo
 from std_srvs.srv import Trigger
 
@@ -118,7 +119,9 @@ class CalibrationNode(GuardedNode):
         self.latest = LatestImage(self)
         self._position = self.create_publisher(PointStamped, 'object_position', 10)
         self.create_subscription(PointStamped, 'object_pixel', self._convert, 10)
-        self.create_subscription(CameraInfo, 'camera_info', self._keep_camera_info, 2)
+        # Best effort matches a camera publishing camera_info either way; the next one comes soon.
+        self.create_subscription(CameraInfo, 'camera_info', self._keep_camera_info, QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=2, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_service(Trigger, 'calibrate', self._calibrate, callback_group=group)
         self.create_service(Trigger, 'calibration/add_view', self._add_view,
                             callback_group=group)
@@ -177,8 +180,9 @@ class CalibrationNode(GuardedNode):
                            % (published.width, published.height, published.k[0]))
         elif published is not None and self.get_parameter('use_camera_info').value:
             intrinsics, source = published, 'the camera_info topic'
-        if source != self._intrinsics_said:
-            self._intrinsics_said = source
+        with self._lock:  # the diagnostics timer asks too
+            changed, self._intrinsics_said = source != self._intrinsics_said, source
+        if changed:
             self.get_logger().info('camera intrinsics in use: %s' % source)
         return intrinsics, source
 
@@ -294,8 +298,10 @@ class CalibrationNode(GuardedNode):
                               'object_position is not published until then')
         else:
             status.level = DiagnosticStatus.OK
-            status.message = 'calibrated from %s: RMS %.2f mm, max %.2f mm' % (
-                calibration.source, calibration.rms_error_mm, calibration.max_error_mm)
+            status.message = 'calibrated from %s: RMS %.2f mm, max %.2f mm%s' % (
+                calibration.source, calibration.rms_error_mm, calibration.max_error_mm,
+                ', through the camera intrinsics' if calibration.camera is not None else '')
+        status.values = [KeyValue(key='intrinsics', value=self.intrinsics()[1])]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)
