@@ -15,6 +15,7 @@
 """The calibration node over rclpy, on boards rendered by the simulated camera."""
 
 from geometry_msgs.msg import PointStamped
+import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -309,3 +310,28 @@ def test_own_intrinsics_come_first_and_another_published_camera_is_noted(
     intrinsics, source = rig.node.intrinsics()
     assert intrinsics == own and source.startswith('calibrated, %s' % (tmp_path / 'camera.yaml'))
     assert 'fx 1120.0' in source  # the ideal world's camera, as sim_cell publishes it
+
+
+def test_manual_pairs_are_undistorted_through_the_intrinsics(ros_context, executor, spin_until,
+                                                             call, tmp_path):
+    from pointing_teach import camera_info
+    from pointing_teach.sim.camera import Mount, VirtualCamera
+
+    camera = VirtualCamera.mounted(Mount())
+    camera_info.save(camera.calibration('camera'), tmp_path / 'camera.yaml')
+    robot = np.array([(150.0, -200.0), (320.0, -150.0), (300.0, 180.0), (120.0, 150.0),
+                      (250.0, 0.0)])
+    pairs = [{'pixel': [float(v) for v in pixel], 'robot_mm': [float(v) for v in xy]}
+             for pixel, xy in zip(camera.robots_to_image(robot), robot)]
+    pairs_file = tmp_path / 'pairs.yaml'
+    pairs_file.write_text(yaml.safe_dump({'pairs': pairs}))
+    rig = Rig(ros_context, executor, spin_until, call, tmp_path / 'c.yaml',
+              point_pairs_file=str(pairs_file))
+    response = rig.calibrate()
+    assert response.success and 'intrinsics: calibrated' in response.message, response.message
+    # Exact pairs through the true lens: the fit is exact, far from the pairs too.
+    assert rig.node.calibration.rms_error_mm < 0.01
+    u, v = camera.robots_to_image([[200.0, 250.0]])[0]
+    position = rig.convert(u, v)
+    assert position.point.x == pytest.approx(0.200, abs=0.0001)
+    assert position.point.y == pytest.approx(0.250, abs=0.0001)
