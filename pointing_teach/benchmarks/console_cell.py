@@ -33,7 +33,7 @@ from sensor_msgs.msg import Image
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.console_node import stamp_seconds
-from pointing_teach.nodes.runtime import shutdown_executor
+from pointing_teach.nodes.runtime import shutdown_executor, spin_until_shutdown
 from pointing_teach.nodes.trigger_client import call_trigger
 
 CHROMIUM = '/usr/bin/chromium'
@@ -72,7 +72,8 @@ class ConsoleCell:
         self.executor = MultiThreadedExecutor(num_threads=8, context=self.context)
         for node in list(self.nodes.values()) + [self.client]:
             self.executor.add_node(node)
-        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),
+                                         daemon=True)
         self._spinner.start()
 
     @property

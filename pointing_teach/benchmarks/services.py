@@ -124,6 +124,8 @@ class _Client:
         from sensor_msgs.msg import Image
         from std_srvs.srv import Trigger
 
+        from pointing_teach.nodes.runtime import spin_until_shutdown
+
         self.node = rclpy.create_node('benchmark_services')
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
@@ -133,7 +135,8 @@ class _Client:
         self._clients = {name: self.node.create_client(Trigger, name)
                          for name in ('teach_object', 'find_object')}
         self._request = Trigger.Request()
-        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),
+                                         daemon=True)
         self._spinner.start()
 
     def _publish(self) -> None:

@@ -43,8 +43,10 @@ from sensor_msgs.msg import Image
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
-from pointing_teach.nodes.runtime import configure_middleware, shutdown_executor, StartupError
-from pointing_teach.nodes.trigger_client import call_trigger
+from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
+                                          shutdown_executor, spin_until_shutdown,
+                                          StartupError)
+from pointing_teach.nodes.trigger_client import call_trigger, ShutDown
 
 SERVICE_TIMEOUT_S = 120.0
 
@@ -115,11 +117,13 @@ class Demo:
             ('taught_object', PointStamped), ('object_pixel', PointStamped),
             ('object_position', PointStamped), ('localizer/attention', Image),
             ('finder/attention', Image))}
-        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),
+                                         daemon=True)
         self._spinner.start()
 
     def close(self) -> None:
         """Stop spinning and destroy every node (the emulator goes with sim_cell)."""
+        interrupt_nodes(self.nodes)
         shutdown_executor(self.executor, self._spinner)
         for node in [self.client] + list(reversed(self.nodes)):
             node.destroy_node()
@@ -140,6 +144,8 @@ class Demo:
             if all(node.latest.stamp is not None and node.latest.stamp >= since
                    for node in self.viewers):
                 return
+            if not self.client.context.ok():
+                raise ShutDown('waiting for a new frame')
             time.sleep(0.01)
         raise RuntimeError('the simulated camera stopped publishing')
 
@@ -304,6 +310,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))
     try:
         report = run(args)
+    except ShutDown as error:
+        print('demo: %s' % error, file=sys.stderr)
+        return 130
     except (StartupError, RuntimeError) as error:
         print('error: %s' % error, file=sys.stderr)
         return 1

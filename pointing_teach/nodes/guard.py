@@ -52,9 +52,12 @@ def guard_service(node: Node, service: str,
         try:
             return callback(request, response)
         except Exception as error:  # noqa: B902 - the last line: any error, one answer
-            message = ('%s failed unexpectedly (%s); the node keeps running: report this with '
-                       'the request and the node log' % (service, describe(error)))
-            node.get_logger().error(message)
+            if node.context.ok():
+                message = ('%s failed unexpectedly (%s); the node keeps running: report this '
+                           'with the request and the node log' % (service, describe(error)))
+                node.get_logger().error(message)
+            else:  # shut down under the callback: nothing failed, and no answer can go out
+                message = '%s: the node is shutting down' % service
             if hasattr(response, 'success') and hasattr(response, 'message'):
                 response.success, response.message = False, message
             return response
@@ -74,6 +77,8 @@ def guard_callback(node: Node, what: str, callback: Callable[..., None]) -> Call
         try:
             callback(*args)
         except Exception as error:  # noqa: B902 - the last line: any error, one log line
+            if not node.context.ok():
+                return  # shut down under the callback (a publish fails then): no fault
             now = time.monotonic()
             if now - last_logged[0] >= LOG_THROTTLE_S:
                 last_logged[0] = now

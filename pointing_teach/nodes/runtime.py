@@ -88,6 +88,18 @@ def shutdown_executor(executor: Executor, spinner: Optional[threading.Thread] = 
     return not any(waiter.is_alive() for waiter in waiters)
 
 
+def interrupt_nodes(nodes: Sequence[Node]) -> None:
+    """Let each node cut short what its callbacks wait for, before they are waited for.
+
+    See :meth:`pointing_teach.nodes.guard.GuardedNode.interrupt` (the arm driver stops a
+    motion there); a node without the method is left as it is.
+    """
+    for node in nodes:
+        interrupt = getattr(node, 'interrupt', None)
+        if interrupt is not None:
+            interrupt()
+
+
 def stop_spinning(executor: Executor) -> None:
     """Make ``executor``'s spin loops return, keeping the guard condition its callbacks trigger.
 
@@ -171,10 +183,7 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
         return 1
     finally:
         if spinning is not None:
-            for node in nodes:
-                interrupt = getattr(node, 'interrupt', None)
-                if interrupt is not None:
-                    interrupt()
+            interrupt_nodes(nodes)
             shutdown_executor(spinning, spinner)
         for node in reversed(nodes):
             node.destroy_node()

@@ -16,12 +16,21 @@
 
 import threading
 import time
-from typing import Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
 READY_TIMEOUT_S = 10.0
+# How often a wait looks whether ROS was shut down under it (SIGINT, SIGTERM).
+POLL_S = 0.1
+
+
+class ShutDown(RuntimeError):
+    """ROS was shut down (Ctrl-C or SIGTERM) while a call waited."""
+
+    def __init__(self, doing: str) -> None:
+        super().__init__('interrupted while %s: ROS was shut down (Ctrl-C or SIGTERM)' % doing)
 
 
 def call_trigger(node: Node, name: str, data: Optional[bool] = None,
@@ -30,12 +39,15 @@ def call_trigger(node: Node, name: str, data: Optional[bool] = None,
 
     The seconds run from the request to its answer. ``node`` must be spun by an executor on
     another thread; a service that is not there within 10 s, or an answer that does not come
-    within ``timeout_s``, raises RuntimeError naming the service.
+    within ``timeout_s``, raises RuntimeError naming the service; a shutdown of ROS during
+    either wait raises :class:`ShutDown` at once.
     """
+    if not node.context.ok():
+        raise ShutDown('calling ' + name)
     kind = Trigger if data is None else SetBool
     client = node.create_client(kind, name)
     try:
-        if not client.wait_for_service(timeout_sec=READY_TIMEOUT_S):
+        if not _wait(lambda: client.service_is_ready(), READY_TIMEOUT_S, node, name):
             raise RuntimeError('service %s is not available' % name)
         request = kind.Request()
         if data is not None:
@@ -44,8 +56,22 @@ def call_trigger(node: Node, name: str, data: Optional[bool] = None,
         future = client.call_async(request)
         done = threading.Event()
         future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout_s):
+        # The event's own wait is the pause, so the answer is seen the moment it arrives.
+        if not _wait(lambda: done.wait(POLL_S), timeout_s, node, name, pause_s=0.0):
             raise RuntimeError('%s gave no answer within %.0f s' % (name, timeout_s))
         return future.result(), time.perf_counter() - start
     finally:
         node.destroy_client(client)
+
+
+def _wait(condition: Callable[[], bool], timeout_s: float, node: Node, name: str,
+          pause_s: float = POLL_S) -> bool:
+    """Poll ``condition`` until it holds (True) or ``timeout_s`` passes (False)."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if not node.context.ok():
+            raise ShutDown('calling ' + name)
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(pause_s)
+    return True
