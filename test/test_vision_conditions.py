@@ -23,7 +23,8 @@ import torch
 
 from pointing_teach.vision import evaluate
 from pointing_teach.vision.conditions import (blurred, conditions, contrasted, everything_at_once,
-                                              jpeg_compressed, noisy, relit, rescaled, turned)
+                                              jpeg_compressed, noisy, relit, rescaled,
+                                              TrainingChanges, turned)
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneChange, SceneConfig
 from pointing_teach.vision.weights_io import save_weights
@@ -119,6 +120,37 @@ def test_a_scene_change_alters_the_search_target_only_and_reproducibly() -> None
     assert (unchanged.search.max(axis=2) == 0).sum() == 0
     dark = (absent.search.max(axis=2) == 0).sum()
     assert dark >= len(absent.search_names) * 22 * 22  # each object of the scene is changed
+
+
+def test_training_changes_leave_their_share_of_objects_as_drawn() -> None:
+    sprite, rng = bar_sprite(), np.random.default_rng(8)
+    changes = TrainingChanges(share=0.5, each=1.0)
+    kept = [np.array_equal(changes.search_object(sprite, rng), sprite) for _ in range(400)]
+    assert 0.42 < np.mean(kept) < 0.58
+    assert np.array_equal(TrainingChanges(share=0.0).search_object(sprite, rng), sprite)
+    with pytest.raises(ValueError, match='share must be in'):
+        TrainingChanges(share=1.5)
+
+
+def test_training_changes_turn_rescale_relight_and_blur_the_search_objects() -> None:
+    generator = synthetic_generator()
+    plain = generator.pair(5, 2)
+    everything = TrainingChanges(share=1.0, each=1.0, exemplar_turned=0.0).scene_change()
+    first, again = (generator.pair(5, 2, change=everything) for _ in range(2))
+    assert np.array_equal(first.search, again.search)  # seeded by the pair
+    assert np.array_equal(first.exemplar, plain.exemplar)
+    assert not np.array_equal(first.search, plain.search)
+    size = first.search_box[2] - first.search_box[0], first.search_box[3] - first.search_box[1]
+    assert size != (plain.search_box[2] - plain.search_box[0],
+                    plain.search_box[3] - plain.search_box[1])
+    # A square turned, rescaled and blurred no longer has one flat colour inside its box.
+    x0, y0, x1, y1 = (int(v) for v in first.search_box)
+    assert len(np.unique(first.search[y0:y1, x0:x1].reshape(-1, 3), axis=0)) > 20
+    unchanged = TrainingChanges(share=0.0, exemplar_turned=0.0).scene_change()
+    same = generator.pair(5, 2, change=unchanged)
+    assert np.array_equal(same.search, plain.search) and same.search_box == plain.search_box
+    turned_exemplar = TrainingChanges(share=0.0, exemplar_turned=1.0).scene_change()
+    assert generator.pair(5, 2, change=turned_exemplar).target_box != plain.target_box
 
 
 def test_the_conditions_cover_the_issue_and_the_hand_extremes() -> None:

@@ -147,6 +147,68 @@ def everything_at_once(rgba: np.ndarray, rng: np.random.Generator) -> np.ndarray
 
 
 @dataclass(frozen=True)
+class TrainingChanges:
+    """Random changes between a training pair's exemplar and search (``train --changed-share``).
+
+    The robustness conditions' transforms, drawn per object instead of fixed: each object of a
+    search scene (the target, or in an absent scene each object it holds) is changed with
+    probability ``share`` and otherwise left as drawn, so the unchanged scenes the paper's
+    tables measure stay in the training mix. A changed object gets each of a rescale (a factor
+    drawn log-uniformly in ``scale``), a turn (uniform in +-``turn_deg``), a new light
+    (brightness in ``brightness``, contrast in ``contrast``, red and blue gains within
+    +-``white_balance``) and a blur (sigma uniform in ``blur_px``), each with probability
+    ``each``. ``exemplar_turned`` is the share of exemplars whose target is turned (any
+    angle), so the localizer also sees objects that are not upright. Only target locations
+    label the pairs, as before. Plain numbers, so a run's metrics record them.
+    """
+
+    share: float = 0.75
+    each: float = 0.6
+    scale: Tuple[float, float] = (0.6, 1.6)
+    turn_deg: float = 180.0
+    brightness: Tuple[float, float] = (0.6, 1.4)
+    contrast: Tuple[float, float] = (0.6, 1.2)
+    white_balance: float = 0.15
+    blur_px: Tuple[float, float] = (0.0, 1.5)
+    exemplar_turned: float = 0.25
+
+    def __post_init__(self) -> None:
+        """Refuse shares outside [0, 1]."""
+        for name in ('share', 'each', 'exemplar_turned'):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError('%s must be in [0, 1], not %r' % (name, getattr(self, name)))
+
+    def search_object(self, rgba: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Return one search object, changed as the class says (or as drawn)."""
+        if rng.uniform() >= self.share:
+            return rgba
+        if rng.uniform() < self.each:
+            low, high = np.log(self.scale)
+            rgba = rescaled(rgba, float(np.exp(rng.uniform(low, high))))
+        if rng.uniform() < self.each:
+            rgba = turned(rgba, float(rng.uniform(-self.turn_deg, self.turn_deg)))
+        if rng.uniform() < self.each:
+            brightness = rng.uniform(*self.brightness)
+            red, blue = 1.0 + rng.uniform(-self.white_balance, self.white_balance, 2)
+            rgba = contrasted(relit(rgba, (brightness * red, brightness, brightness * blue)),
+                              float(rng.uniform(*self.contrast)))
+        if rng.uniform() < self.each:
+            rgba = blurred(rgba, float(rng.uniform(*self.blur_px)))
+        return rgba
+
+    def exemplar_object(self, rgba: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Return the exemplar's target, turned in ``exemplar_turned`` of the pairs."""
+        if rng.uniform() >= self.exemplar_turned:
+            return rgba
+        return turned_at_random(rgba, rng)
+
+    def scene_change(self) -> SceneChange:
+        """Return the :class:`~.scenes.SceneChange` that draws these changes."""
+        return SceneChange(search_target=self.search_object,
+                           exemplar_target=self.exemplar_object)
+
+
+@dataclass(frozen=True)
 class Condition:
     """One row of the robustness table.
 
