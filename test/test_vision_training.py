@@ -14,6 +14,7 @@
 
 """A short training run on an easy configuration, the inference API and the command lines."""
 
+import json
 import math
 import os
 import threading
@@ -26,17 +27,19 @@ import torch.nn.functional as F
 from pointing_teach.vision import evaluate, train as train_cli
 from pointing_teach.vision.assets import FONT_PATH, HandSprite, Sprite
 from pointing_teach.vision.colours import colour_histograms
-from pointing_teach.vision.data import collate, to_tensor
+from pointing_teach.vision.data import collate, font_generator, to_tensor
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.metrics import hits, iou_at
 from pointing_teach.vision.model import build_model, feature_size, ModelConfig
 from pointing_teach.vision.patches import object_patches
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, beam_hits,
-                                         box_blur, calibrate_threshold, finder_cell_loss,
+                                         box_blur, calibrate_threshold, FINAL_PHASE,
+                                         FINE_TUNE_LR, FINE_TUNE_STEPS, finder_cell_loss,
                                          image_saliency, learning_rate, phase_generators,
-                                         pointing_losses, train, TrainConfig)
-from pointing_teach.vision.weights_io import save_weights
+                                         pointing_losses, step_batch, step_losses, train,
+                                         train_config_from_args, TrainConfig)
+from pointing_teach.vision.weights_io import file_sha256, load_weights, save_weights
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
                          hand_distance_px=(16, 30), distractors=(0, 0),
@@ -108,8 +111,10 @@ def test_the_finder_phase_restarts_the_learning_rate() -> None:
     assert learning_rate(config, 800) == pytest.approx(3e-4 / 20)
     assert learning_rate(config, 819) == pytest.approx(3e-4)
     assert learning_rate(config, 999) == pytest.approx(1.5e-5, rel=1e-2)
+    assert learning_rate(TrainConfig(steps=100, finder_steps=100, finder_lr=2e-4,
+                                     finder_warmup_steps=10), 9) == pytest.approx(2e-4)
     with pytest.raises(ValueError, match='finder phase'):
-        TrainConfig(steps=100, finder_steps=100)
+        TrainConfig(steps=100, finder_steps=101)
 
 
 def test_finder_cell_loss_rewards_similarity_at_the_target() -> None:
@@ -238,10 +243,19 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
                                        '--width and --lr must be positive\n')
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--steps', '100',
-                           '--finder-steps', '100']) == 1
+                           '--finder-steps', '101']) == 1
     assert capsys.readouterr().err == (
-        'train: error: --finder-steps: the finder phase (100 steps) must be shorter than the '
+        'train: error: --finder-steps: the finder phase (101 steps) cannot be longer than the '
         '100 steps of the whole run\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--init', '--width', '1']) == 1
+    assert capsys.readouterr().err == (
+        'train: error: --init fine-tunes the network of its file as it is: no --calibrate, '
+        '--baselines, --width or --beam-outside with it\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--changed-share', '2']) == 1
+    assert capsys.readouterr().err == 'train: error: --changed-share must be in [0, 1], not 2\n'
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--init',
+                           str(tmp_path / 'missing.pt')]) == 1
+    assert capsys.readouterr().err.endswith('not found\n')
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--colour-weight', '-1']) == 1
     assert capsys.readouterr().err == (
         'train: error: --colour-weight must be a finite number >= 0, not -1.0\n')
@@ -327,3 +341,49 @@ def test_calibrate_rewrites_a_network_for_another_rule_and_keeps_its_metrics(
     assert train_cli.main(['--calibrate', str(tmp_path / 'missing.pt'), '--out',
                            str(out)]) == 1
     assert capsys.readouterr().err.endswith('not found\n')
+
+
+def test_init_names_the_fine_tune_schedule() -> None:
+    fine = train_config_from_args(train_cli.parse_args(['--init']))
+    assert (fine.steps, fine.finder_steps, fine.lr, fine.finder_lr) == (
+        FINE_TUNE_STEPS, FINE_TUNE_STEPS, FINE_TUNE_LR, FINE_TUNE_LR)
+    assert fine.curriculum == FINAL_PHASE and fine.changes is None
+    assert all(step < end for step in (0, fine.steps - 1)
+               for end, _ in phase_generators(easy_generator(), fine)[-1:])
+    assert [end for end, _ in phase_generators(easy_generator(), fine)[:-1]] == [0, 0]
+    scratch = train_config_from_args(train_cli.parse_args(['--changed-share', '0.5']))
+    assert (scratch.steps, scratch.finder_steps, scratch.lr) == (9600, 1600, 1e-3)
+    assert scratch.changes.share == 0.5
+    own = train_config_from_args(train_cli.parse_args(['--init', 'x.pt', '--steps', '30',
+                                                       '--finder-steps', '10']))
+    assert (own.steps, own.finder_steps) == (30, 10)
+
+
+@pytest.mark.skipif(not os.path.isfile(FONT_PATH),
+                    reason='fonts-noto-color-emoji is not installed')
+def test_a_fine_tune_starts_from_its_weights_and_writes_a_loadable_file(tmp_path) -> None:
+    source = str(tmp_path / 'source.pt')
+    torch.manual_seed(0)
+    save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {}, views=2)
+    out = tmp_path / 'fine'
+    argv = ['--init', source, '--out', str(out), '--steps', '1', '--batch-size', '4',
+            '--threads', '1', '--changed-share', '0.5']
+    assert train_cli.main(argv) == 0
+    config = train_config_from_args(train_cli.parse_args(argv))
+    initial, _ = load_weights(source, precision='float32')
+    initial.train()
+    torch.manual_seed(config.seed)
+    batch = step_batch(phase_generators(font_generator('train', SceneConfig()), config),
+                       config, 0)
+    with torch.no_grad():
+        first = step_losses(initial, batch, config, focus_on_hand=True, finder_phase=True)
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert metrics['history'][0]['loss'] == pytest.approx(float(first['loss']), rel=1e-5)
+    assert metrics['init']['sha256'] == file_sha256(source)
+    model = PointingModel.load(str(out / 'weights.pt'))
+    assert model.views == 2 and 'threshold_calibration' in model.metrics
+    assert model.metrics['hand_presence']['pairs'] == 400
+    tuned, _ = load_weights(str(out / 'weights.pt'), precision='float32')
+    moved = [not torch.equal(a, b) for a, b in zip(initial.state_dict().values(),
+                                                   tuned.state_dict().values())]
+    assert any(moved)

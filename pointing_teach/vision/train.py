@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``train`` executable: train the localizer and the Siamese finder jointly, from scratch.
+"""The ``train`` executable: train the localizer and the Siamese finder jointly.
 
 One step draws ``batch_size`` fresh scene pairs (sample index = step * batch_size + i, so a
 resumed run sees exactly the data an uninterrupted one would), and minimises
@@ -36,6 +36,12 @@ shows its progress (:mod:`.monitor`, the ``train`` extra). The end writes ``weig
 weights. ``--baselines`` trains the paper's baselines instead.
 ``--calibrate WEIGHTS`` trains nothing: it takes that file's network and metrics, calibrates the
 thresholds for the finder rule the flags name and writes the same files (no curves).
+``--init [WEIGHTS]`` fine-tunes that file's network (the shipped one without a file) instead of
+training from scratch, on a short schedule of its own (``FINE_TUNE_*``: every step with the
+finder phase's losses, on the curriculum's final scenes, at a lower learning rate); the
+presence and hand thresholds are calibrated anew on training pairs, as after any run.
+``--changed-share S`` draws the search objects of that share of the training pairs turned,
+rescaled, relit and blurred (:class:`~.conditions.TrainingChanges`).
 """
 
 import argparse
@@ -53,6 +59,7 @@ import torch
 import torch.nn.functional as F
 
 from pointing_teach.vision.assets import AssetError
+from pointing_teach.vision.conditions import TrainingChanges
 from pointing_teach.vision.data import (Batch, collate, font_generator, is_present,
                                         VALIDATION_SEED)
 from pointing_teach.vision.figures import sample_figure
@@ -62,7 +69,7 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres,
                                          STRIDE)
 from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Progress,
                                            TensorBoardLog, TRAIN_TOOLS)
-from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
+from pointing_teach.vision.scenes import Recolouring, SceneChange, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
 from pointing_teach.vision.weights_io import (load_weights, save_weights, scene_from_dict,
                                               SHIPPED, WeightsError)
@@ -78,6 +85,13 @@ SHIPPED_PATCH_WEIGHT = 1.0
 SAMPLE_PAIRS = 4  # pairs in each TensorBoard image of sample predictions
 SHIPPED_TURNS = 1  # turns the object is taught at (views.py; docs/vision.md)
 SHIPPED_TURN_PRIOR = 0.0  # what a half turn costs against the object as taught
+# ``train --init``: a fine-tune of a trained network, all of it with the finder phase's losses
+# and on the curriculum's final scenes (the network learned the earlier ones), at a lower
+# learning rate than either phase from scratch (docs/vision.md, "Fine-tuning").
+FINE_TUNE_STEPS = 1200
+FINE_TUNE_LR = 2e-4
+FINE_TUNE_WARMUP_STEPS = 50
+FINAL_PHASE = ((0, (0, 0)), (0, (1, 1)))  # both early phases end before step 0
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
     'conv': dataclasses.replace(SHIPPED_MODEL, head='conv'),
@@ -131,11 +145,14 @@ class TrainConfig:
     # identities and 25 hands are few looks to learn objectness and hands from; the
     # validation and calibration scenes keep the sprites' own colours, as the test sets do.
     recolouring: Optional[Recolouring] = Recolouring()
+    # The search objects turned, rescaled, relit and blurred in a share of the training pairs
+    # (conditions.TrainingChanges, docs/vision.md "Training for robustness"); None: as drawn.
+    changes: Optional[TrainingChanges] = None
 
     def __post_init__(self) -> None:
-        """Refuse a finder phase that leaves no main phase."""
-        if not 0 <= self.finder_steps < self.steps:
-            raise ValueError('the finder phase (%d steps) must be shorter than the %d steps '
+        """Refuse a finder phase longer than the run (a fine-tune may be all finder phase)."""
+        if not 0 <= self.finder_steps <= self.steps:
+            raise ValueError('the finder phase (%d steps) cannot be longer than the %d steps '
                              'of the whole run' % (self.finder_steps, self.steps))
 
     @property
@@ -167,17 +184,21 @@ def phase_boundaries(config: TrainConfig, scene: SceneConfig) -> List[Tuple[int,
     starts = [0] + [end for end, _ in config.curriculum]
     boundaries = [(start, distractors(low_high)) for start, low_high in zip(starts, ranges)
                   if 0 < start < config.steps]
-    if config.finder_steps:
+    if config.finder_steps and config.main_steps:
         boundaries.append((config.main_steps, 'finder phase'))
     return sorted(boundaries)
 
 
 def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
                step: int) -> Batch:
-    """Return the batch of ``step``: pairs step * batch_size onwards of its phase's scenes."""
+    """Return the batch of ``step``: pairs step * batch_size onwards of its phase's scenes.
+
+    ``config.changes`` alters them as :class:`~.conditions.TrainingChanges` says.
+    """
     first = step * config.batch_size
     source = next(g for end, g in phases if step < end)
-    return collate([source.pair(config.seed, i, is_present(i, config.absent_every))
+    change = config.changes.scene_change() if config.changes else SceneChange()
+    return collate([source.pair(config.seed, i, is_present(i, config.absent_every), change)
                     for i in range(first, first + config.batch_size)])
 
 
@@ -374,8 +395,13 @@ def window_means(window: List[Dict[str, float]]) -> Dict[str, float]:
 
 def train(model_config: ModelConfig, train_config: TrainConfig, generator: SceneGenerator,
           out_dir: Optional[str] = None, resume: bool = False,
-          stream: Optional[TextIO] = None) -> Dict[str, object]:
-    """Train a model from scratch (or resume it); return {'model', 'history', 'wall_s'}.
+          stream: Optional[TextIO] = None,
+          init: Optional[Dict[str, torch.Tensor]] = None) -> Dict[str, object]:
+    """Train a model (from scratch, or from the state dict ``init``); return the results.
+
+    The results: {'model', 'history', 'wall_s'}.
+
+    A checkpoint that ``resume`` continues from replaces ``init``.
 
     With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt`` and TensorBoard event files
     (the history's scalars, sample predictions every ``sample_every`` steps) into ``out_dir``;
@@ -387,6 +413,8 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
     torch.set_flush_denormal(True)
     torch.manual_seed(train_config.seed)
     model = build_model(model_config)
+    if init is not None:
+        model.load_state_dict(init)
     optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr,
                                  weight_decay=train_config.weight_decay)
     start, history, wall = 0, [], 0.0
@@ -493,16 +521,34 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
     defaults = TrainConfig()
     parser.add_argument('--out', default='runs/train', help='run folder (default %(default)s)')
-    parser.add_argument('--steps', type=int, default=defaults.steps,
-                        help='all steps, the finder phase included (default %(default)s)')
-    parser.add_argument('--finder-steps', type=int, default=defaults.finder_steps,
-                        help='steps of the final finder phase (default %(default)s)')
+    parser.add_argument('--init', nargs='?', const='shipped', metavar='WEIGHTS',
+                        help='fine-tune the network of this weights file (no file, or '
+                             "'shipped': the package's) instead of training from scratch; the "
+                             'defaults become the fine-tune schedule (%d steps, all with the '
+                             "finder phase's losses, lr %g, exemplars with the scene's own "
+                             'distractors from the first step)' % (FINE_TUNE_STEPS, FINE_TUNE_LR))
+    parser.add_argument('--steps', type=int,
+                        help='all steps, the finder phase included (default %d, %d with --init)'
+                             % (defaults.steps, FINE_TUNE_STEPS))
+    parser.add_argument('--finder-steps', type=int,
+                        help='steps of the final finder phase (default %d, all with --init)'
+                             % defaults.finder_steps)
     parser.add_argument('--batch-size', type=int, default=defaults.batch_size)
-    parser.add_argument('--lr', type=float, default=defaults.lr)
+    parser.add_argument('--lr', type=float,
+                        help='peak learning rate (default %g, then %g in the finder phase; %g '
+                             'with --init)' % (defaults.lr, defaults.finder_lr, FINE_TUNE_LR))
     parser.add_argument('--seed', type=int, default=defaults.seed)
     parser.add_argument('--threads', type=int, default=defaults.threads)
-    parser.add_argument('--width', type=float, default=SHIPPED_MODEL.width)
-    parser.add_argument('--beam-outside', type=float, default=SHIPPED_MODEL.beam_outside)
+    parser.add_argument('--width', type=float,
+                        help="backbone width (default %g; with --init, the file's)"
+                             % SHIPPED_MODEL.width)
+    parser.add_argument('--beam-outside', type=float,
+                        help="beam logit outside the beam (default %g; with --init, the file's)"
+                             % SHIPPED_MODEL.beam_outside)
+    parser.add_argument('--changed-share', type=float, default=0.0,
+                        help='share of training search objects drawn turned, rescaled, relit '
+                             'and blurred against the exemplar, 0 for none (default '
+                             '%(default)s; docs/vision.md, "Training for robustness")')
     parser.add_argument('--views', type=int, default=SHIPPED_VIEWS,
                         help='mirrored views the weights file asks for at inference, 1-4; the '
                              'presence threshold is calibrated for them (default %(default)s)')
@@ -523,8 +569,8 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help="train nothing: calibrate this weights file's network for the "
                              'finder rule the flags name, and write it as a run would')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
-                        default=[end for end, _ in defaults.curriculum],
-                        help='steps with no / one exemplar distractor (default %(default)s)')
+                        help='steps with no / one exemplar distractor (default %d %d, 0 0 with '
+                             '--init)' % tuple(end for end, _ in defaults.curriculum))
     parser.add_argument('--resume', action='store_true', help='continue from --out/checkpoint.pt')
     parser.add_argument('--ship', action='store_true',
                         help='also write the weights to the package (%s)' % SHIPPED)
@@ -541,7 +587,8 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     threshold, hand_threshold = 0.5, None
     metrics = dict(result.get('metrics') or {
         'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
-        'final': result['history'][-1] if result['history'] else {}})
+        'final': result['history'][-1] if result['history'] else {},
+        **({'init': result['init']} if 'init' in result else {})})
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         threshold = calibrate_threshold(
@@ -580,6 +627,43 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: Sc
     return 0
 
 
+def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Return the :class:`TrainConfig` the command line names (the fine-tune's with ``--init``).
+
+    Raises ValueError for a finder phase longer than the run.
+    """
+    defaults = TrainConfig()
+    fine_tune = args.init is not None
+
+    def chosen(given: object, scratch: object, fine: object) -> object:
+        return given if given is not None else (fine if fine_tune else scratch)
+    steps = chosen(args.steps, defaults.steps, FINE_TUNE_STEPS)
+    lr = chosen(args.lr, defaults.lr, FINE_TUNE_LR)
+    given_curriculum = None if args.curriculum is None else tuple(
+        zip(args.curriculum, ((0, 0), (1, 1))))
+    schedule = dict(finder_lr=lr, warmup_steps=FINE_TUNE_WARMUP_STEPS,
+                    finder_warmup_steps=FINE_TUNE_WARMUP_STEPS) if fine_tune else {}
+    changes = TrainingChanges(share=args.changed_share) if args.changed_share > 0 else None
+    return TrainConfig(steps=steps, batch_size=args.batch_size, lr=lr, seed=args.seed,
+                       threads=args.threads,
+                       curriculum=chosen(given_curriculum, defaults.curriculum, FINAL_PHASE),
+                       finder_steps=chosen(args.finder_steps, defaults.finder_steps, steps),
+                       changes=changes, **schedule)
+
+
+def initial_network(path: str, scene: SceneConfig) -> Tuple[torch.nn.Module, Dict[str, str]]:
+    """Return (network, its record for the metrics) of the weights file ``--init`` names.
+
+    'shipped' names the package's weights. Raises WeightsError or ValueError for a file that
+    cannot be read or was trained at another scene scale than ``scene``.
+    """
+    path = SHIPPED if path == 'shipped' else path
+    model, info = load_weights(path, precision='float32')
+    if scene_from_dict(info['scene']) != scene:
+        raise ValueError('%s was trained at another scene scale than train draws' % path)
+    return model, {'path': path, 'sha256': info['sha256']}
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Run ``train``; errors are one line on stderr and exit status 1."""
     args = parse_args(argv)
@@ -590,9 +674,19 @@ def main(argv: Optional[List[str]] = None) -> int:
                          % (', '.join(missing), "pip install -e '.[train]'",
                             ' '.join(TRAIN_TOOLS)))
         return 1
-    if min(args.steps, args.batch_size, args.threads) < 1 or args.width <= 0 or args.lr <= 0:
+    given = [args.steps, args.lr, args.width]
+    if min(args.batch_size, args.threads) < 1 or any(v is not None and v <= 0 for v in given):
         sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
                          'must be positive\n')
+        return 1
+    if args.init is not None and (args.calibrate or args.baselines is not None or
+                                  args.width is not None or args.beam_outside is not None):
+        sys.stderr.write('train: error: --init fine-tunes the network of its file as it is: '
+                         'no --calibrate, --baselines, --width or --beam-outside with it\n')
+        return 1
+    if not 0.0 <= args.changed_share <= 1.0:
+        sys.stderr.write('train: error: --changed-share must be in [0, 1], not %g\n'
+                         % args.changed_share)
         return 1
     try:
         check_views(args.views)
@@ -606,16 +700,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % str(error).replace('_', '-', 1))
         return 1
-    curriculum = tuple(zip(args.curriculum, ((0, 0), (1, 1))))
     try:
-        train_config = TrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-                                   seed=args.seed, threads=args.threads, curriculum=curriculum,
-                                   finder_steps=args.finder_steps)
+        train_config = train_config_from_args(args)
     except ValueError as error:
         sys.stderr.write('train: error: --finder-steps: %s\n' % error)
         return 1
-    model_config = dataclasses.replace(SHIPPED_MODEL, width=args.width,
-                                       beam_outside=args.beam_outside)
+    model_config = dataclasses.replace(
+        SHIPPED_MODEL, width=SHIPPED_MODEL.width if args.width is None else args.width,
+        beam_outside=(SHIPPED_MODEL.beam_outside if args.beam_outside is None
+                      else args.beam_outside))
     if args.baselines is None:
         runs = [('', model_config)]
     else:
@@ -624,11 +717,19 @@ def main(argv: Optional[List[str]] = None) -> int:
         generator = font_generator('train', scene)
         if args.calibrate:
             return calibrate(args, train_config, generator, views=args.views, rule=rule)
+        init, init_record = None, None
+        if args.init is not None:
+            network, init_record = initial_network(args.init, scene)
+            runs, init = [('', network.config)], network.state_dict()
         for name, config in runs:
             out_dir = os.path.join(args.out, name)
             os.makedirs(out_dir, exist_ok=True)
-            sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
-            result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
+            verb = 'training' if init is None else 'fine-tuning'
+            sys.stderr.write('%s %s into %s\n' % (verb, name or 'the pointing model', out_dir))
+            result = train(config, train_config, generator, out_dir, args.resume, sys.stderr,
+                           init)
+            if init_record:
+                result['init'] = init_record
             finish(result, config, train_config, scene, generator, out_dir,
                    args.ship and args.baselines is None, args.views, rule)
     except (AssetError, ValueError, OSError, WeightsError) as error:
