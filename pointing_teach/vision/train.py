@@ -397,11 +397,10 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
           out_dir: Optional[str] = None, resume: bool = False,
           stream: Optional[TextIO] = None,
           init: Optional[Dict[str, torch.Tensor]] = None) -> Dict[str, object]:
-    """Train a model (from scratch, or from the state dict ``init``); return the results.
+    """Train a model, from scratch or from the state dict ``init``; return its results.
 
-    The results: {'model', 'history', 'wall_s'}.
-
-    A checkpoint that ``resume`` continues from replaces ``init``.
+    The results are {'model', 'history', 'wall_s'}; a checkpoint that ``resume`` continues
+    from replaces ``init``.
 
     With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt`` and TensorBoard event files
     (the history's scalars, sample predictions every ``sample_every`` steps) into ``out_dir``;
