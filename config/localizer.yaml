@@ -3,6 +3,7 @@ localizer:
   ros__parameters:
     weights: ''              # empty: the weights shipped with the package
     precision: auto          # backbone arithmetic: auto (bfloat16 where native), float32, bfloat16
+    device: auto             # where the model runs: auto (a CUDA GPU if any), cpu, cuda, cuda:N
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects (ROS_HOME: ~/.ros)
     label: ''                # id of the next taught object; empty: object-1, object-2, ...
     exemplar_crop_px: 48     # side of the exemplar crop stored with each object

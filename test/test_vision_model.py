@@ -221,7 +221,7 @@ def test_beam_spectra_cached_in_inference_mode_still_train() -> None:
     net = build_model(TINY)
     with torch.inference_mode():
         first = net.teach(torch.rand(1, 3, 60, 60))['x_m']
-    assert list(net.spectra) == [(feature_size(60), feature_size(60))]
+    assert list(net.spectra) == [(feature_size(60), feature_size(60), torch.device('cpu'))]
     out = net.teach(torch.rand(1, 3, 60, 60))
     out['target_xy'].sum().backward()  # would fail on an inference-mode spectrum
     assert first.shape == out['x_m'].shape

@@ -24,6 +24,7 @@ import torch
 
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.data import font_generator
+from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOICES
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.scenes import SceneConfig
@@ -44,7 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="torch threads (default: torch's own choice)")
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
                         help="the backbone's arithmetic (default: %(default)s, bfloat16 where "
-                             'the CPU computes it natively)')
+                             'the CPU or GPU computes it natively)')
+    parser.add_argument('--device', default=DEFAULT_DEVICE,
+                        help='where the model runs: %s (default %%(default)s: the first GPU if '
+                             'torch sees one)' % DEVICE_CHOICES)
 
 
 def timings(call: Callable[[], object], runs: int, warmup: int) -> List[float]:
@@ -64,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
-        model = PointingModel.load(args.weights, views=args.views, precision=args.precision)
+        model = PointingModel.load(args.weights, views=args.views, precision=args.precision,
+                                   device=args.device)
         native = model.scene.image_size
         rows = []
         for size in (native, CAMERA_SIZE):
@@ -78,9 +83,9 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d, %d views, %d turns, %s), %d torch threads, %d runs'
+    print('vision model %s (width %g, D=%d, %d views, %d turns, %s) on %s, %d runs'
           % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
-             model.views, model.rule.turns, model.precision, torch.get_num_threads(),
+             model.views, model.rule.turns, model.precision, describe(model.device),
              args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))

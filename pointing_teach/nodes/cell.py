@@ -78,8 +78,8 @@ def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console
                **node_kwargs) -> List[Node]:
     """Create the nodes of the cell; on a failure, destroy those already made and re-raise.
 
-    The localizer and the finder each load the model their ``weights`` and ``precision``
-    parameters name, as in separate processes. ``overrides`` maps node names to extra
+    The localizer and the finder each load the model their ``weights``, ``precision`` and
+    ``device`` parameters name, as in separate processes. ``overrides`` maps node names to extra
     ``Parameter`` lists; ``node_kwargs`` (a ``context``) go to every node.
     """
     overrides = dict(overrides if overrides is not None else

@@ -27,6 +27,7 @@ from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
 from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.vision.devices import DEFAULT_DEVICE, describe
 from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
 from pointing_teach.vision.weights_io import WeightsError
 
@@ -36,7 +37,9 @@ MODEL_PARAMETERS: ParameterTable = {
     'weights': ('', 'Model weights file (empty = the weights shipped with the package)',
                 READ_ONLY),
     'precision': ('auto', "The model backbone's arithmetic: auto (bfloat16 where the CPU "
-                  'computes it natively, else float32), float32 or bfloat16', READ_ONLY),
+                  'or GPU computes it natively, else float32), float32 or bfloat16', READ_ONLY),
+    'device': (DEFAULT_DEVICE, 'Where the model runs: auto (the first CUDA GPU if torch sees '
+               'one, else the CPU), cpu, cuda or cuda:N', READ_ONLY),
     'library_dir': ('', 'Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
                     'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
     'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
@@ -65,11 +68,13 @@ class ModelNode(GuardedNode):
     def _load_model(self) -> PointingModel:
         path = str(self.get_parameter('weights').value) or None
         try:
-            model = PointingModel.load(path, precision=str(self.get_parameter('precision').value))
+            model = PointingModel.load(path, precision=str(self.get_parameter('precision').value),
+                                       device=str(self.get_parameter('device').value))
         except (WeightsError, ValueError) as error:
             raise StartupError(str(error)) from None
-        self.get_logger().info('model %s, %s backbone'
-                               % (model.weights_sha256[:12], model.precision))
+        self.get_logger().info('model %s, %s backbone on %s'
+                               % (model.weights_sha256[:12], model.precision,
+                                  describe(model.device)))
         return model
 
     @property

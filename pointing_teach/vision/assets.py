@@ -40,6 +40,7 @@ OBJECTS_FILE = os.path.join(ASSET_DIR, 'objects.tsv')
 HANDS_FILE = os.path.join(ASSET_DIR, 'hands.tsv')
 SPLITS = ('train', 'test')
 IMAGE_SUFFIXES = ('.png',)
+PHOTO_SUFFIXES = ('.png', '.jpg', '.jpeg')
 
 
 class AssetError(RuntimeError):
@@ -167,14 +168,14 @@ def load_hand_sprites(split: str, font_path: str = FONT_PATH) -> List[HandSprite
     return sprites
 
 
-def folder_images(folder: str) -> List[str]:
-    """Return the sorted PNG paths in ``folder``; raise :class:`AssetError` if there are none."""
+def folder_images(folder: str, suffixes: Tuple[str, ...] = IMAGE_SUFFIXES) -> List[str]:
+    """Return the sorted image paths in ``folder``; raise :class:`AssetError` if there are none."""
     if not os.path.isdir(folder):
         raise AssetError('image folder %s does not exist' % folder)
     paths = sorted(os.path.join(folder, name) for name in os.listdir(folder)
-                   if name.lower().endswith(IMAGE_SUFFIXES))
+                   if name.lower().endswith(suffixes))
     if not paths:
-        raise AssetError('image folder %s holds no .png images' % folder)
+        raise AssetError('image folder %s holds no %s images' % (folder, '/'.join(suffixes)))
     return paths
 
 
@@ -193,6 +194,17 @@ def load_hand_folder(folder: str, direction_deg: float) -> List[HandSprite]:
     """Return the RGBA PNG hands in ``folder``; each points along ``direction_deg`` unrotated."""
     return [HandSprite(os.path.basename(path), read_rgba_file(path), float(direction_deg))
             for path in folder_images(folder)]
+
+
+def load_backdrop_folder(folder: str) -> List[np.ndarray]:
+    """Return the photos (PNG or JPEG, any size) in ``folder`` as (H, W, 3) uint8 RGB."""
+    photos = []
+    for path in folder_images(folder, PHOTO_SUFFIXES):
+        image = cv2.imread(path, cv2.IMREAD_COLOR)
+        if image is None:
+            raise AssetError('backdrop %s is not a readable PNG or JPEG image' % path)
+        photos.append(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
+    return photos
 
 
 def identity_key(name: str) -> str:

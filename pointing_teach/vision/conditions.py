@@ -167,9 +167,8 @@ class Condition:
         if self.hand_extreme is None:
             return base
         distance = base.config.hand_distance_px[self.hand_extreme]
-        return SceneGenerator(base.objects, base.hands,
-                              replace(base.config, hand_distance_px=(distance, distance)),
-                              base.recolouring)
+        return base.variant(replace(base.config, hand_distance_px=(distance, distance)),
+                            base.recolouring)
 
 
 def _search(name: str, label: str, change: SpriteChange, absent: bool = False) -> Condition:

@@ -12,20 +12,28 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Batches of scene pairs as tensors, and the fixed held-out test sets."""
+"""Batches of scene pairs as tensors, the fixed held-out test sets, and the user's images."""
 
+import argparse
+import dataclasses
 from dataclasses import dataclass
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 import torch
 
-from pointing_teach.vision.assets import identity_key, load_hand_sprites, load_object_sprites
-from pointing_teach.vision.scenes import SceneConfig, SceneGenerator, ScenePair
+from pointing_teach.vision.assets import (AssetError, identity_key, load_backdrop_folder,
+                                          load_hand_folder, load_hand_sprites,
+                                          load_object_folder, load_object_sprites)
+from pointing_teach.vision.scenes import (Recolouring, SceneChange, SceneConfig, SceneGenerator,
+                                          ScenePair)
 
 TEST_SEED = 903
 TEST_SAMPLES = 1000
 VALIDATION_SEED = 77
+# Which generator of a MixedGenerator draws a pair comes from stream [seed, index, MIX_STREAM],
+# apart from the pair's own streams (scenes.CHANGE_STREAM is 1).
+MIX_STREAM = 2
 
 
 def to_tensor(images: Sequence[np.ndarray]) -> torch.Tensor:
@@ -50,6 +58,13 @@ class Batch:
     search_box: np.ndarray
     present: torch.Tensor
     shows_target: torch.Tensor
+
+    def to(self, device: torch.device) -> 'Batch':
+        """Return the batch with its tensors on ``device`` (the boxes stay numpy arrays)."""
+        return dataclasses.replace(self, **{
+            field.name: getattr(self, field.name).to(device)
+            for field in dataclasses.fields(self)
+            if isinstance(getattr(self, field.name), torch.Tensor)})
 
 
 def collate(pairs: Sequence[ScenePair]) -> Batch:
@@ -76,6 +91,109 @@ def is_present(index: int, absent_every: int) -> bool:
 def font_generator(split: str, scene: SceneConfig) -> SceneGenerator:
     """Return a generator over the frozen ``split`` of the font's objects and hands."""
     return SceneGenerator(load_object_sprites(split), load_hand_sprites(split), scene)
+
+
+@dataclass(frozen=True)
+class OwnImages:
+    """The user's folders (``--objects``, ``--hands``, ``--backdrops``); None where not given.
+
+    ``hand_direction_deg`` is the fingertip direction of the unrotated hand images.
+    """
+
+    objects: Optional[str] = None
+    hands: Optional[str] = None
+    hand_direction_deg: Optional[float] = None
+    backdrops: Optional[str] = None
+
+    @property
+    def given(self) -> bool:
+        """Whether any folder is given."""
+        return any(folder is not None for folder in (self.objects, self.hands, self.backdrops))
+
+    def describe(self) -> str:
+        """Return the folders for a log line or a results file."""
+        return ', '.join('%s %s' % (name, folder) for name, folder in (
+            ('objects', self.objects), ('hands', self.hands), ('backdrops', self.backdrops))
+            if folder is not None)
+
+
+def add_own_image_arguments(parser: argparse.ArgumentParser, use: str, split: str) -> None:
+    """Add ``--objects``, ``--hands``, ``--hand-direction`` and ``--backdrops`` (train too).
+
+    ``use`` says what the tool does with them, ``split`` which font split stands in for a
+    folder not given.
+    """
+    parser.add_argument('--objects', metavar='DIR',
+                        help='folder of RGBA PNG objects (transparent background) to %s '
+                             "instead of the font's %s objects" % (use, split))
+    parser.add_argument('--hands', metavar='DIR',
+                        help='folder of RGBA PNG pointing hands to %s instead of the '
+                             "font's %s hands (with --hand-direction)" % (use, split))
+    parser.add_argument('--hand-direction', type=float, metavar='DEG',
+                        help='fingertip direction of the unrotated --hands images, degrees '
+                             '(0 = right, 90 = down)')
+    parser.add_argument('--backdrops', metavar='DIR',
+                        help='folder of photos of your table (PNG or JPEG, any size, cropped '
+                             'and tiled at random) to lay the scenes on instead of the '
+                             'synthetic backdrops')
+
+
+def own_images(args: argparse.Namespace) -> OwnImages:
+    """Return the folders the command line names."""
+    return OwnImages(args.objects, args.hands, args.hand_direction, args.backdrops)
+
+
+def own_generator(own: OwnImages, split: str, scene: SceneConfig) -> SceneGenerator:
+    """Return a generator over the user's folders, the font's ``split`` where one is missing.
+
+    Raises :class:`AssetError` for hands without their direction, or an unusable folder.
+    """
+    if own.hands is not None and own.hand_direction_deg is None:
+        raise AssetError('--hands needs --hand-direction: the direction its images point in')
+    objects = (load_object_folder(own.objects) if own.objects is not None
+               else load_object_sprites(split))
+    hands = (load_hand_folder(own.hands, own.hand_direction_deg) if own.hands is not None
+             else load_hand_sprites(split))
+    if len(objects) < 2:
+        raise AssetError('%s holds %d object image: a scene needs two at least (a target and a '
+                         'distractor)' % (own.objects, len(objects)))
+    backdrops = load_backdrop_folder(own.backdrops) if own.backdrops is not None else ()
+    return SceneGenerator(objects, hands, scene, backdrops=backdrops)
+
+
+class MixedGenerator:
+    """Pairs from two generators: ``own`` for a ``share`` of the indices, ``base`` for the rest.
+
+    Which one draws pair (seed, index) is itself drawn from its own stream, so every pair is
+    as reproducible as a single generator's. Offers what training asks of a generator:
+    ``config``, ``pair`` and ``variant``.
+    """
+
+    def __init__(self, base: SceneGenerator, own: SceneGenerator, share: float) -> None:
+        """Mix ``own`` into ``base`` at ``share`` (0 to 1)."""
+        if not 0.0 <= share <= 1.0:
+            raise ValueError('the share of own images (--own-share) must lie in [0, 1], not %r'
+                             % share)
+        if own.config != base.config:
+            raise ValueError('the generators of a mix must draw the same scenes')
+        self.base, self.own, self.share = base, own, share
+        self.config = base.config
+
+    def pair(self, seed: int, index: int, present: bool = True,
+             change: SceneChange = SceneChange()) -> ScenePair:
+        """Return pair ``index`` of stream ``seed``, from ``own`` or ``base`` (see the class)."""
+        source = self.own if self.draws_own(seed, index) else self.base
+        return source.pair(seed, index, present, change)
+
+    def draws_own(self, seed: int, index: int) -> bool:
+        """Whether pair (seed, index) comes from the user's images."""
+        return bool(np.random.default_rng([seed, index, MIX_STREAM]).random() < self.share)
+
+    def variant(self, config: SceneConfig, recolouring: Optional[Recolouring]
+                ) -> 'MixedGenerator':
+        """Return the mix of both generators' variants."""
+        return MixedGenerator(self.base.variant(config, recolouring),
+                              self.own.variant(config, recolouring), self.share)
 
 
 def test_pairs(generator: SceneGenerator, present: bool, samples: int = TEST_SAMPLES,

@@ -29,10 +29,13 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 import torch
 
-from pointing_teach.vision.assets import AssetError, load_hand_folder, load_object_folder
+from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.conditions import conditions
-from pointing_teach.vision.data import collate, font_generator, TEST_SAMPLES, TEST_SEED, test_pairs
+from pointing_teach.vision.data import (add_own_image_arguments, collate, font_generator,
+                                        own_generator, own_images, TEST_SAMPLES, TEST_SEED,
+                                        test_pairs)
+from pointing_teach.vision.devices import DEFAULT_DEVICE, DEVICE_CHOICES, model_device
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import PRECISIONS
@@ -61,9 +64,10 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
     """
     parts: Dict[str, List[np.ndarray]] = {}
     pointing = net.config.head == 'pointing'
+    device = model_device(net)
     with torch.inference_mode():
         for first in range(0, len(pairs), batch_size):
-            batch = collate(pairs[first:first + batch_size])
+            batch = collate(pairs[first:first + batch_size]).to(device)
             if pointing:
                 taught, found = teach_then_find(net, batch.exemplar, batch.search, views, rule)
             else:
@@ -75,7 +79,7 @@ def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
                 out.update(find_xy=found['peak_xy'], find_soft_xy=found['target_xy'],
                            presence=found['presence'])
             for key, value in out.items():
-                parts.setdefault(key, []).append(value.numpy())
+                parts.setdefault(key, []).append(value.cpu().numpy())
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
@@ -191,14 +195,13 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--figure', help='write the sample-prediction PNG to this path (with '
                                          '--robustness: a turned, a rescaled and an '
                                          '"all at once" pair)')
-    parser.add_argument('--objects', help='folder of RGBA PNG objects to test on instead')
-    parser.add_argument('--hands', help='folder of RGBA PNG pointing hands (with --objects)')
-    parser.add_argument('--hand-direction', type=float,
-                        help='fingertip direction of the unrotated hand images, degrees '
-                             '(0 = right, 90 = down)')
+    add_own_image_arguments(parser, 'test on', 'held-out')
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
                         help="the backbones' arithmetic (default: %(default)s, bfloat16 where "
-                             'the CPU computes it natively, as the nodes do)')
+                             'the CPU or GPU computes it natively, as the nodes do)')
+    parser.add_argument('--device', default=DEFAULT_DEVICE,
+                        help='where the model runs: %s (default %%(default)s: the first GPU if '
+                             'torch sees one)' % DEVICE_CHOICES)
     parser.add_argument('--robustness', action='store_true',
                         help='measure the pairs under turns, sizes, light, blur and camera '
                              'changes (--samples per condition) instead of Tables I and II')
@@ -206,13 +209,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
 
 
 def test_generator(args: argparse.Namespace, scene: SceneConfig) -> SceneGenerator:
-    """Return the held-out font generator, or one over the user's folders."""
-    if args.objects is None and args.hands is None:
-        return font_generator('test', scene)
-    if args.objects is None or args.hands is None or args.hand_direction is None:
-        raise AssetError('--objects, --hands and --hand-direction go together')
-    return SceneGenerator(load_object_folder(args.objects),
-                          load_hand_folder(args.hands, args.hand_direction), scene)
+    """Return the held-out font generator, or one over the user's folders (font for the rest)."""
+    own = own_images(args)
+    return own_generator(own, 'test', scene) if own.given else font_generator('test', scene)
 
 
 def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[str, Any]:
@@ -220,13 +219,14 @@ def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[
     return {'samples': samples, 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
             'views': info['views'], 'colour_weight': info['colour_weight'],
             'patch_weight': info['patch_weight'], 'precision': info['precision'],
-            'test_set': 'held-out objects and hands' if args.objects is None
-            else 'user folders %s, %s' % (args.objects, args.hands)}
+            'device': info['device'],
+            'test_set': 'held-out objects and hands' if not own_images(args).given
+            else 'user folders: %s' % own_images(args).describe()}
 
 
 def run(args: argparse.Namespace) -> Dict[str, object]:
     """Evaluate the weights and the baselines; return the JSON-able results."""
-    net, info = load_weights(args.weights, precision=args.precision)
+    net, info = load_weights(args.weights, precision=args.precision, device=args.device)
     generator = test_generator(args, scene_from_dict(info['scene']))
     if args.robustness:
         if args.figure:
@@ -251,7 +251,8 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
     for name, (section, key) in BASELINE_RUNS.items():
         path = os.path.join(args.baselines, name, 'weights.pt')
         if os.path.isfile(path):
-            baseline, baseline_info = load_weights(path, precision=args.precision)
+            baseline, baseline_info = load_weights(path, precision=args.precision,
+                                                   device=args.device)
             results[section][key] = score(baseline, baseline_info, present, absent)[section]
             results.setdefault('baseline_sha256', {})[name] = baseline_info['sha256']
     if args.figure:
@@ -274,9 +275,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             json.dump(results, stream, indent=1)
     if args.robustness:
         print(robustness_table(results['robustness']))
-        print('%d pairs per condition (%s), threshold %.3f, %s backbone, weights sha256 %s'
+        print('%d pairs per condition (%s), threshold %.3f, %s backbone on %s, weights sha256 %s'
               % (results['samples'], results['test_set'], results['threshold'],
-                 results['precision'], results['weights_sha256']))
+                 results['precision'], results['device'], results['weights_sha256']))
         return 0
     print(table(results))
     presence = results['presence']
@@ -291,10 +292,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
               'within 15 deg %.2f%%' % (results['hand']['hand_located'],
                                         results['hand']['direction_within_15deg']))
-    print('%d test pairs (%s), %d views, colour weight %g, pixel weight %g, %s backbone, '
+    print('%d test pairs (%s), %d views, colour weight %g, pixel weight %g, %s backbone on %s, '
           'weights sha256 %s' % (results['samples'], results['test_set'], results['views'],
                                  results['colour_weight'], results['patch_weight'],
-                                 results['precision'], results['weights_sha256']))
+                                 results['precision'], results['device'],
+                                 results['weights_sha256']))
     return 0
 
 

@@ -26,6 +26,7 @@ import torch
 
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.data import collate
+from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.scenes import ScenePair
 from pointing_teach.vision.views import FinderRule, teach_then_find
 
@@ -68,9 +69,10 @@ def sample_figure(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int =
     the response those combined over ``views`` mirrored views; the search's cross is the
     finder's answer, with the taught appearance weighed in by ``rule`` (:mod:`.views`).
     """
-    batch = collate(pairs)
+    batch = collate(pairs).to(model_device(net))
     with torch.inference_mode():
         taught, found = teach_then_find(net, batch.exemplar, batch.search, views, rule)
+    taught, found = ({key: value.cpu() for key, value in out.items()} for out in (taught, found))
     rows = []
     for index, pair in enumerate(pairs):
         shape = pair.exemplar.shape[:2]

@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from pointing_teach.vision.data import collate, font_generator, TEST_SEED, VALIDATION_SEED
+from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.scenes import SceneGenerator
 from pointing_teach.vision.views import teach_views
 from pointing_teach.vision.weights_io import (load_weights, scene_from_dict, SHIPPED,
@@ -56,12 +57,14 @@ def hand_scores(net: torch.nn.Module, generator: SceneGenerator, seed: int, samp
     same kind of table without one.
     """
     with_hand, without = [], []
+    device = model_device(net)
     with torch.inference_mode():
         for first in range(0, samples, batch_size):
             batch = collate([generator.pair(seed, index, True)
-                             for index in range(first, min(first + batch_size, samples))])
-            with_hand.append(teach_views(net, batch.exemplar, views)['hand_peak'].numpy())
-            without.append(teach_views(net, batch.search, views)['hand_peak'].numpy())
+                             for index in range(first, min(first + batch_size, samples))]
+                            ).to(device)
+            with_hand.append(teach_views(net, batch.exemplar, views)['hand_peak'].cpu().numpy())
+            without.append(teach_views(net, batch.search, views)['hand_peak'].cpu().numpy())
     return np.concatenate(with_hand), np.concatenate(without)
 
 

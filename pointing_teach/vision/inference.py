@@ -31,7 +31,8 @@ A :class:`PointingModel` holds no mutable state besides a cache of beam-kernel s
 image size (filled once, atomically): concurrent ``teach``/``find`` calls from several threads
 are safe. Calls run under ``torch.inference_mode``; torch's thread count is left to the caller.
 The backbone computes in bfloat16 where the CPU does so natively (``precision``, see
-:func:`pointing_teach.vision.model.use_precision`).
+:func:`pointing_teach.vision.model.use_precision`). The network runs on the device :meth:`load`
+was given (:mod:`.devices`); images go there and the answers come back as numpy arrays.
 """
 
 from dataclasses import dataclass
@@ -43,6 +44,7 @@ import torch
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.colours import BINS as COLOUR_BINS
 from pointing_teach.vision.data import to_tensor
+from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import check_views, find_views, teach_views
@@ -127,6 +129,7 @@ class PointingModel:
         self.views = check_views(int(info['views']) if views is None else views)
         self.rule = finder_rule(info)
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')
+        self.device = model_device(net)
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
         self.network_dim = self.views * self.rule.turns * int(net.feature_dim)
@@ -138,33 +141,41 @@ class PointingModel:
 
     @classmethod
     def load(cls, path: Optional[str] = None, expected: Optional[ModelConfig] = None,
-             views: Optional[int] = None, precision: str = 'auto') -> 'PointingModel':
-        """Load ``path`` (None = the shipped weights); see :func:`weights_io.load_weights`."""
-        return cls(*load_weights(path, expected, precision), views=views)
+             views: Optional[int] = None, precision: str = 'auto',
+             device: str = 'cpu') -> 'PointingModel':
+        """Load ``path`` (None = the shipped weights) onto ``device`` (:mod:`.devices`).
+
+        See :func:`weights_io.load_weights`.
+        """
+        return cls(*load_weights(path, expected, precision, device), views=views)
 
     def teach(self, image_rgb: np.ndarray) -> TeachResult:
         """Find the object the hand points at; return its location and feature."""
         check_image(image_rgb)
         with torch.inference_mode():
-            out = teach_views(self.net, to_tensor([image_rgb]), self.views, self.rule.turns)
-        attention = out['attention'][0].numpy()
-        pixel = out['peak_xy'][0].numpy()
+            out = teach_views(self.net, to_tensor([image_rgb]).to(self.device), self.views,
+                              self.rule.turns)
+            # Only what the answer holds comes back from the device (x_f stays there).
+            out = {key: out[key][0].cpu() for key in (
+                'attention', 'peak_xy', 'hand_xy', 'hand_peak', 'feature', 'colour', 'patch',
+                'p_o', 'x_m', 'x_o')}
+        attention = out['attention'].numpy()
+        pixel = out['peak_xy'].numpy()
         xs, ys = (centres.numpy() for centres in cell_centres(*attention.shape))
         near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
             CONFIDENCE_RADIUS_CELLS * STRIDE
-        hand = out['hand_xy'][0].numpy()
-        hand_score = float(out['hand_peak'][0])
+        hand = out['hand_xy'].numpy()
+        hand_score = float(out['hand_peak'])
         return TeachResult(
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
             hand_score=hand_score,
             hand_seen=self.hand_threshold is None or hand_score >= self.hand_threshold,
-            feature=torch.cat([out['feature'][0], out['colour'][0], out['patch'][0].flatten()]
+            feature=torch.cat([out['feature'], out['colour'], out['patch'].flatten()]
                               ).numpy().astype(np.float32),
             hand_pixel=(float(hand[0]), float(hand[1])),
-            hand_angle_deg=float(circular_mean_deg(out['p_o'][0].numpy())),
-            attention=attention, modulation=out['x_m'][0].numpy(),
-            objectness=out['x_o'][0].numpy())
+            hand_angle_deg=float(circular_mean_deg(out['p_o'].numpy())),
+            attention=attention, modulation=out['x_m'].numpy(), objectness=out['x_o'].numpy())
 
     def find(self, image_rgb: np.ndarray, feature: np.ndarray) -> FindResult:
         """Locate the object of ``feature`` (D,) in ``image_rgb``; say whether it is there."""
@@ -174,13 +185,14 @@ class PointingModel:
             raise ValueError('expected a feature of shape (%d,), got %s'
                              % (self.feature_dim, feature.shape))
         side = self.patch_side
-        network, colour, patch = torch.from_numpy(feature)[None].split(
+        network, colour, patch = torch.from_numpy(feature)[None].to(self.device).split(
             [self.network_dim, COLOUR_DIM, 3 * side ** 2], 1)
         taught = {'feature': network, 'colour': colour, 'patch': patch.view(1, 3, side, side)}
         with torch.inference_mode():
-            out = find_views(self.net, to_tensor([image_rgb]), taught, self.views, self.rule)
-        pixel = out['peak_xy'][0].numpy()
+            out = find_views(self.net, to_tensor([image_rgb]).to(self.device), taught,
+                             self.views, self.rule)
+        pixel = out['peak_xy'][0].cpu().numpy()
         confidence = float(out['presence'][0])
         return FindResult(pixel=(float(pixel[0]), float(pixel[1])), confidence=confidence,
                           found=confidence >= self.threshold,
-                          response=out['response'][0].numpy())
+                          response=out['response'][0].cpu().numpy())

@@ -152,13 +152,16 @@ def use_precision(model: nn.Module, precision: str = 'auto') -> str:
     similarities stay float32. On the held-out test pairs the shipped weights score the same
     in both but for one absent scene in 1,000 (docs/vision.md), and the backbone is about 1.4
     times faster where the CPU computes bfloat16 natively (an emulated one is slower, so 'auto'
-    picks float32 there).
+    picks float32 there). On a GPU 'auto' picks bfloat16 where the GPU supports it; the model
+    must be on its device first.
     """
     if precision not in PRECISIONS:
         raise ValueError('precision must be one of %s, not %r'
                          % (', '.join(PRECISIONS), precision))
     if precision == 'auto':
-        precision = 'bfloat16' if native_bfloat16() else 'float32'
+        on_gpu = next(model.parameters()).device.type == 'cuda'
+        native = torch.cuda.is_bf16_supported() if on_gpu else native_bfloat16()
+        precision = 'bfloat16' if native else 'float32'
     for module in model.modules():
         if isinstance(module, Backbone):
             module.inference_dtype = getattr(torch, precision)
@@ -231,20 +234,24 @@ class PointingNet(nn.Module):
             nn.init.zeros_(head.bias)
         # Beyond the paper: "is the object here" = sigmoid(scale * (max cosine - bias)).
         self.presence = nn.Parameter(torch.tensor([10.0, 0.5]))
-        # Beam-kernel spectra by map size: pure functions of the size, computed once each
-        # (a dict write of a finished tensor is atomic, so concurrent callers stay safe).
-        self.spectra: Dict[Tuple[int, int], torch.Tensor] = {}
+        # Beam-kernel spectra by map size and device: pure functions of the size, computed
+        # once each (a dict write of a finished tensor is atomic, so concurrent callers stay safe).
+        self.spectra: Dict[Tuple[int, int, torch.device], torch.Tensor] = {}
 
-    def beam_spectrum(self, h: int, w: int) -> torch.Tensor:
-        """Return the cached :func:`kernel_spectrum` of an h x w map."""
-        spectrum = self.spectra.get((h, w))
+    def beam_spectrum(self, h: int, w: int, device: torch.device) -> torch.Tensor:
+        """Return the cached :func:`kernel_spectrum` of an h x w map, on ``device``.
+
+        Cached per device: a 640x480 frame's spectrum is 14 MB, too much to copy to a GPU
+        on every call.
+        """
+        spectrum = self.spectra.get((h, w, device))
         if spectrum is None:
             # A normal tensor even when first asked for under inference_mode: training may
             # reuse it, and autograd cannot save inference tensors.
             with torch.inference_mode(False):
                 spectrum = kernel_spectrum(h, w, self.config.orientations,
-                                           self.config.beam_width_deg)
-            self.spectra[(h, w)] = spectrum
+                                           self.config.beam_width_deg).to(device)
+            self.spectra[(h, w, device)] = spectrum
         return spectrum
 
     @property
@@ -275,7 +282,7 @@ class PointingNet(nn.Module):
         if self.config.modulation:
             x_m = soft_modulation(p_h, p_o_cells, self.config.beam_width_deg,
                                   self.config.beam_inside, self.config.beam_outside,
-                                  self.beam_spectrum(*p_h.shape[-2:]))
+                                  self.beam_spectrum(*p_h.shape[-2:], p_h.device))
         else:
             x_m = torch.zeros_like(x_o)
         attention = spatial_softmax(x_o + x_m)

@@ -100,7 +100,7 @@ def turned_squares(images: torch.Tensor, centres: torch.Tensor, degrees: torch.T
     height, width = images.shape[-2:]
     offsets = torch.arange(side, dtype=images.dtype, device=images.device) + 0.5 - side / 2.0
     points = turned_grid(centres, degrees, offsets)
-    grid = points * torch.tensor([2.0 / width, 2.0 / height], dtype=images.dtype) - 1.0
+    grid = points * images.new_tensor([2.0 / width, 2.0 / height]) - 1.0
     squares = F.grid_sample(images, grid.view(batch, count * side, side, 2), mode='bilinear',
                             padding_mode='border', align_corners=False)
     return squares.view(batch, 3, count, side, side).transpose(1, 2)

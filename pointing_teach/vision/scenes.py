@@ -237,6 +237,31 @@ def backdrop(rng: np.random.Generator, size: Tuple[int, int]) -> np.ndarray:
     return np.clip(image, 0, 255).astype(np.uint8)
 
 
+def photo_backdrop(rng: np.random.Generator, photos: Sequence[np.ndarray],
+                   size: Tuple[int, int]) -> np.ndarray:
+    """Return a (H, W, 3) uint8 backdrop cut from one of ``photos`` (RGB, any size).
+
+    A square-ish window of a random size (a quarter to all of the photo's shorter side, or of
+    the scene's longer side where the photo is smaller) at a random place, tiled where it is
+    larger than the photo, mirrored half the time, then resized to ``size`` (width, height):
+    a photo of the user's table gives many tables at several scales.
+    """
+    w, h = size
+    photo = photos[int(rng.integers(len(photos)))]
+    side = rng.uniform(0.25, 1.0) * max(min(photo.shape[:2]), max(w, h))
+    crop_w = max(1, int(round(side * w / max(w, h))))
+    crop_h = max(1, int(round(side * h / max(w, h))))
+    tiles = (-(-crop_h // photo.shape[0]), -(-crop_w // photo.shape[1]), 1)
+    tiled = np.tile(photo, tiles) if max(tiles) > 1 else photo
+    y0 = int(rng.integers(tiled.shape[0] - crop_h + 1))
+    x0 = int(rng.integers(tiled.shape[1] - crop_w + 1))
+    crop = tiled[y0:y0 + crop_h, x0:x0 + crop_w]
+    if rng.random() < 0.5:
+        crop = crop[:, ::-1]
+    return cv2.resize(np.ascontiguousarray(crop), (w, h), interpolation=cv2.INTER_AREA
+                      if crop_w > w else cv2.INTER_LINEAR)
+
+
 def boxes_clear(box: Box, others: Sequence[Box], gap: float) -> bool:
     """Whether ``box`` keeps at least ``gap`` pixels from every box in ``others``."""
     return all(box[0] >= o[2] + gap or o[0] >= box[2] + gap or
@@ -260,15 +285,32 @@ class SceneGenerator:
 
     def __init__(self, objects: Sequence[Sprite], hands: Sequence[HandSprite],
                  config: SceneConfig = SceneConfig(),
-                 recolouring: Optional[Recolouring] = None) -> None:
-        """Keep the sprites; at least two objects (a target and a distractor) are needed."""
+                 recolouring: Optional[Recolouring] = None,
+                 backdrops: Sequence[np.ndarray] = ()) -> None:
+        """Keep the sprites; at least two objects (a target and a distractor) are needed.
+
+        ``backdrops`` are photos (H, W, 3) uint8 RGB the scenes are laid on
+        (:func:`photo_backdrop`); without any, each scene draws its own (:func:`backdrop`).
+        """
         if len(objects) < 2 or not hands:
             raise ValueError('a scene needs at least two object sprites and one hand sprite')
         self.objects = list(objects)
         self.hands = list(hands)
         self.config = config
         self.recolouring = recolouring
+        self.backdrops = list(backdrops)
         self.identities = [identity_key(s.name) for s in self.objects]
+
+    def variant(self, config: SceneConfig,
+                recolouring: Optional[Recolouring]) -> 'SceneGenerator':
+        """Return a generator over the same sprites and photos with another scene and looks."""
+        return SceneGenerator(self.objects, self.hands, config, recolouring, self.backdrops)
+
+    def draw_backdrop(self, rng: np.random.Generator) -> np.ndarray:
+        """Draw the table of a scene: a photo's crop, or a synthetic backdrop without photos."""
+        if self.backdrops:
+            return photo_backdrop(rng, self.backdrops, self.config.image_size)
+        return backdrop(rng, self.config.image_size)
 
     def draw_look(self, rng: np.random.Generator, hand: bool = False) -> Optional[Look]:
         """Draw a sprite's look, or None (and nothing from ``rng``) without recolouring."""
@@ -353,7 +395,7 @@ class SceneGenerator:
         Returns (image, target index, target look, target box, fingertip, angle, hand box).
         """
         c = self.config
-        image = backdrop(rng, c.image_size)
+        image = self.draw_backdrop(rng)
         target_index, target_rgba, target_look = self.pick_objects(rng, 1, exclude='')[0]
         target_rgba = changed(change.exemplar_target, target_rgba, change_rng)
         target_box = self.free_centre(rng, target_rgba.shape[:2], [])
@@ -382,7 +424,7 @@ class SceneGenerator:
         None means the objects did not fit.
         """
         c = self.config
-        image = backdrop(rng, c.image_size)
+        image = self.draw_backdrop(rng)
         taken: List[Box] = []
         target_box = None
         names = [self.objects[target_index].name] if present else []

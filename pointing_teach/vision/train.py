@@ -46,15 +46,20 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from typing import Dict, List, Optional, TextIO, Tuple
+from typing import Callable, Dict, List, Optional, TextIO, Tuple, Union
 
 import numpy as np
 import torch
 import torch.nn.functional as F
+from torch.nn.parallel import DistributedDataParallel
 
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.data import (Batch, collate, font_generator, is_present,
-                                        VALIDATION_SEED)
+from pointing_teach.vision.data import (add_own_image_arguments, Batch, collate, font_generator,
+                                        is_present, MixedGenerator, own_generator, own_images,
+                                        OwnImages, VALIDATION_SEED)
+from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOICES, model_device
+from pointing_teach.vision.distributed import backend, mean_over_ranks, Ranks
+from pointing_teach.vision.distributed import start as start_ranks, stop as stop_ranks
 from pointing_teach.vision.figures import sample_figure
 from pointing_teach.vision.hand import calibrate as calibrate_hand
 from pointing_teach.vision.metrics import hits
@@ -76,6 +81,9 @@ SHIPPED_VIEWS = 2  # mirrored views at inference (views.py); the threshold is ca
 SHIPPED_COLOUR_WEIGHT = 0.6
 SHIPPED_PATCH_WEIGHT = 1.0
 SAMPLE_PAIRS = 4  # pairs in each TensorBoard image of sample predictions
+# Half the pairs from the user's images: enough to learn their look, and the font's half keeps
+# what the network knew (docs/own_data.md).
+OWN_SHARE = 0.5
 SHIPPED_TURNS = 1  # turns the object is taught at (views.py; docs/vision.md)
 SHIPPED_TURN_PRIOR = 0.0  # what a half turn costs against the object as taught
 BASELINES = {
@@ -153,7 +161,7 @@ def phase_generators(generator: SceneGenerator,
     scenes = [dataclasses.replace(generator.config, distractors=distractors)
               for _, distractors in config.curriculum] + [generator.config]
     ends = [end for end, _ in config.curriculum] + [config.steps + 1]
-    return [(end, SceneGenerator(generator.objects, generator.hands, scene, config.recolouring))
+    return [(end, generator.variant(scene, config.recolouring))
             for end, scene in zip(ends, scenes)]
 
 
@@ -173,12 +181,17 @@ def phase_boundaries(config: TrainConfig, scene: SceneConfig) -> List[Tuple[int,
 
 
 def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
-               step: int) -> Batch:
-    """Return the batch of ``step``: pairs step * batch_size onwards of its phase's scenes."""
-    first = step * config.batch_size
+               step: int, ranks: Ranks = Ranks()) -> Batch:
+    """Return this rank's shard of the batch of ``step``, from its phase's scenes.
+
+    The global batch is pairs step * batch_size onwards; rank r of W takes the r-th of W
+    equal shards, so the ranks together draw what one process would.
+    """
+    offset, size = ranks.shard(config.batch_size)
+    first = step * config.batch_size + offset
     source = next(g for end, g in phases if step < end)
     return collate([source.pair(config.seed, i, is_present(i, config.absent_every))
-                    for i in range(first, first + config.batch_size)])
+                    for i in range(first, first + size)])
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
@@ -205,11 +218,12 @@ def beam_hits(target_xy: torch.Tensor, shape: Tuple[int, int], orientations: int
     teach p_h that the hand sits next to the object.
     """
     h, w = shape
-    xs, ys = cell_centres(h, w)
+    xs, ys = cell_centres(h, w, device=target_xy.device)
     dx = target_xy[:, 0, None, None] - xs[None, None, :]
     dy = target_xy[:, 1, None, None] - ys[None, :, None]
     direction = torch.atan2(dy, dx)
-    centres = torch.arange(orientations, dtype=torch.float32) * (2 * math.pi / orientations)
+    centres = torch.arange(orientations, dtype=torch.float32, device=target_xy.device) * (
+        2 * math.pi / orientations)
     difference = torch.remainder(direction[:, None] - centres[None, :, None, None] + math.pi,
                                  2 * math.pi) - math.pi
     hits = (difference.abs() <= math.radians(beam_width_deg) / 2).float()
@@ -283,7 +297,7 @@ def finder_cell_loss(cosine: torch.Tensor, target_xy: torch.Tensor, present: tor
     rule the finder decides by: the best cell, if its similarity clears a threshold.
     Returns the (B,) loss of each map.
     """
-    xs, ys = cell_centres(*cosine.shape[-2:], cosine.dtype)
+    xs, ys = cell_centres(*cosine.shape[-2:], cosine.dtype, cosine.device)
     near = torch.hypot(xs[None, None, :] - target_xy[:, 0, None, None],
                        ys[None, :, None] - target_xy[:, 1, None, None]) <= radius_px
     answer = torch.cat([near.flatten(1) & present[:, None], ~present[:, None]], 1)
@@ -316,7 +330,8 @@ def batch_negative_loss(search_x_f: torch.Tensor, features: torch.Tensor,
     """
     cosine = torch.einsum('jcyx,ic->ijyx', F.normalize(search_x_f, dim=1),
                           F.normalize(features, dim=1))
-    negatives = ~shows_target & ~torch.eye(len(features), dtype=torch.bool)
+    negatives = ~shows_target & ~torch.eye(len(features), dtype=torch.bool,
+                                           device=features.device)
     if not negatives.any():
         return cosine.new_zeros(())
     return absent_cell_loss(cosine[negatives], config.finder_temperature,
@@ -367,6 +382,24 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
     return out
 
 
+class StepLoss(torch.nn.Module):
+    """:func:`step_losses` of a network as a module: what DistributedDataParallel wraps.
+
+    DDP synchronises the gradients of what its module's ``forward`` computed; the network's
+    own entry points are ``teach`` and ``find``, so the whole loss is the forward here.
+    """
+
+    def __init__(self, net: torch.nn.Module, config: TrainConfig) -> None:
+        """Wrap ``net``, trained with ``config``."""
+        super().__init__()
+        self.net, self.config = net, config
+
+    def forward(self, batch: Batch, focus_on_hand: bool,
+                finder_phase: bool) -> Dict[str, object]:
+        """Return :func:`step_losses` of the batch."""
+        return step_losses(self.net, batch, self.config, focus_on_hand, finder_phase)
+
+
 def window_means(window: List[Dict[str, float]]) -> Dict[str, float]:
     """Average a list of per-step records key by key."""
     return {k: float(np.mean([r[k] for r in window if k in r])) for k in window[-1]}
@@ -374,19 +407,28 @@ def window_means(window: List[Dict[str, float]]) -> Dict[str, float]:
 
 def train(model_config: ModelConfig, train_config: TrainConfig, generator: SceneGenerator,
           out_dir: Optional[str] = None, resume: bool = False,
-          stream: Optional[TextIO] = None) -> Dict[str, object]:
+          stream: Optional[TextIO] = None, device: torch.device = torch.device('cpu'),
+          ranks: Ranks = Ranks(),
+          on_step: Optional[Callable[[int, torch.nn.Module], None]] = None
+          ) -> Dict[str, object]:
     """Train a model from scratch (or resume it); return {'model', 'history', 'wall_s'}.
 
     With ``out_dir``, checkpoints go to ``out_dir/checkpoint.pt`` and TensorBoard event files
     (the history's scalars, sample predictions every ``sample_every`` steps) into ``out_dir``;
     they need the ``train`` extra. ``stream`` gets the progress (:class:`.monitor.Progress`).
+    The model trains on ``device``. Among several ``ranks`` (:mod:`.distributed`, the
+    process group joined) it trains with DistributedDataParallel on this rank's shard of each
+    batch, and only rank 0 writes files and the progress; the history's figures are the ranks'
+    means. A checkpoint holds no trace of the ranks: any number of them resumes it.
+    ``on_step(step, model)`` is called after each optimiser step (``step`` 1-based).
     """
     torch.set_num_threads(train_config.threads)
     # Peaked softmaxes send denormal floats through the backward pass; on these CPUs they
     # made a step 3x slower after a few hundred steps.
     torch.set_flush_denormal(True)
     torch.manual_seed(train_config.seed)
-    model = build_model(model_config)
+    ranks.shard(train_config.batch_size)  # refuse a batch that does not split before starting
+    model = build_model(model_config).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=train_config.lr,
                                  weight_decay=train_config.weight_decay)
     start, history, wall = 0, [], 0.0
@@ -395,36 +437,46 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
         state = torch.load(checkpoint, map_location='cpu', weights_only=True)
         if state['model_config'] != model_config.to_dict():
             raise ValueError('checkpoint %s was made with another model config' % checkpoint)
+        if state.get('batch_size', train_config.batch_size) != train_config.batch_size:
+            raise ValueError('checkpoint %s was made with --batch-size %d (the global batch, '
+                             'whatever the ranks); resume with it'
+                             % (checkpoint, state['batch_size']))
         model.load_state_dict(state['model'])
-        optimizer.load_state_dict(state['optimizer'])
+        optimizer.load_state_dict(state['optimizer'])  # moves the moments to the model's device
         start, history, wall = state['step'], state['history'], state['wall_s']
+    loss = StepLoss(model, train_config)
+    runner = DistributedDataParallel(loss) if ranks.world_size > 1 else loss
+    writes = out_dir is not None and ranks.main
     phases = phase_generators(generator, train_config)
     # The same few pairs (the validation seed's) in every image: the board shows the model
     # change, not the data.
-    samples = [generator.pair(VALIDATION_SEED, i) for i in range(SAMPLE_PAIRS)]
+    samples = [generator.pair(VALIDATION_SEED, i) for i in range(SAMPLE_PAIRS)] if writes else []
     window: List[Dict[str, float]] = []
     began = time.monotonic() - wall
-    progress = Progress(train_config.steps, stream, train_config.log_every, start)
-    board = TensorBoardLog(out_dir, start) if out_dir else None
+    progress = Progress(train_config.steps, stream if ranks.main else None,
+                        train_config.log_every, start)
+    board = TensorBoardLog(out_dir, start) if writes else None
     model.train()
     try:
         for step in range(start, train_config.steps):
             for group in optimizer.param_groups:
                 group['lr'] = learning_rate(train_config, step)
-            batch = step_batch(phases, train_config, step)
-            out = step_losses(model, batch, train_config, focus_on_hand=step >= phases[0][0],
-                              finder_phase=step >= train_config.main_steps)
+            batch = step_batch(phases, train_config, step, ranks).to(device)
+            out = runner(batch, focus_on_hand=step >= phases[0][0],
+                         finder_phase=step >= train_config.main_steps)
             optimizer.zero_grad(set_to_none=True)
-            out['loss'].backward()
+            out['loss'].backward()  # DDP averages the gradients over the ranks here
             torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.clip_grad_norm)
             optimizer.step()
+            if on_step is not None:
+                on_step(step + 1, model)
             window.append(step_record(out, batch))
             window = window[-train_config.log_every:]
             progress.update(step, window_means(window))
             last = step + 1 == train_config.steps
             if (step + 1) % train_config.log_every == 0 or last:
-                history.append(dict(window_means(window), step=step + 1,
-                                    lr=learning_rate(train_config, step),
+                history.append(dict(mean_over_ranks(window_means(window), device),
+                                    step=step + 1, lr=learning_rate(train_config, step),
                                     wall_s=time.monotonic() - began))
                 if board is not None:
                     board.record(history[-1])
@@ -433,10 +485,12 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
                 model.eval()
                 board.image('samples', sample_figure(model, samples), step + 1)
                 model.train()
-            if checkpoint and ((step + 1) % train_config.checkpoint_every == 0 or last):
-                torch.save({'model_config': model_config.to_dict(), 'model': model.state_dict(),
-                            'optimizer': optimizer.state_dict(), 'step': step + 1,
-                            'history': history, 'wall_s': time.monotonic() - began}, checkpoint)
+            if writes and ((step + 1) % train_config.checkpoint_every == 0 or last):
+                save_checkpoint(checkpoint, {
+                    'model_config': model_config.to_dict(), 'model': model.state_dict(),
+                    'optimizer': optimizer.state_dict(), 'step': step + 1,
+                    'batch_size': train_config.batch_size, 'history': history,
+                    'wall_s': time.monotonic() - began})
     finally:
         progress.close()
         if board is not None:
@@ -445,17 +499,27 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
     return {'model': model, 'history': history, 'wall_s': time.monotonic() - began}
 
 
+def save_checkpoint(path: str, state: Dict[str, object]) -> None:
+    """Write ``state`` to ``path`` through a temporary file, so a kill never leaves half a file.
+
+    Tensors are saved where they are; ``torch.load(map_location='cpu')`` reads them anywhere.
+    """
+    partial = path + '.partial'
+    torch.save(state, partial)
+    os.replace(partial, path)
+
+
 def step_record(out: Dict[str, object], batch: Batch) -> Dict[str, float]:
     """Return the loss and the batch accuracies of one step (in %)."""
     record = {'loss': float(out['loss'].detach()),
               **{key: float(out[key].detach()) for key in ('direction', 'finder_ce',
                                                            'negative_ce')
                  if key in out},
-              'teach_acc': 100.0 * hits(out['teach_xy'].detach().numpy(),
+              'teach_acc': 100.0 * hits(out['teach_xy'].detach().cpu().numpy(),
                                         batch.target_box).mean()}
     if 'find_xy' in out:
-        present = batch.present.numpy()
-        found = hits(out['find_xy'].detach().numpy()[present], batch.search_box[present])
+        present = batch.present.cpu().numpy()
+        found = hits(out['find_xy'].detach().cpu().numpy()[present], batch.search_box[present])
         record['find_acc'] = 100.0 * found.mean() if len(found) else 0.0
         record['presence_acc'] = 100.0 * float(
             ((out['presence'].detach() >= 0.5) == batch.present).float().mean())
@@ -467,12 +531,14 @@ def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int
                     batch_size: int = 50) -> np.ndarray:
     """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
     scores = []
+    device = model_device(model)
     with torch.inference_mode():
         for first in range(0, samples, batch_size):
             batch = collate([generator.pair(seed, i, present)
-                             for i in range(first, min(first + batch_size, samples))])
+                             for i in range(first, min(first + batch_size, samples))]
+                            ).to(device)
             _, found = teach_then_find(model, batch.exemplar, batch.search, views, rule)
-            scores.append(found['presence'].numpy())
+            scores.append(found['presence'].cpu().numpy())
     return np.concatenate(scores)
 
 
@@ -497,10 +563,13 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='all steps, the finder phase included (default %(default)s)')
     parser.add_argument('--finder-steps', type=int, default=defaults.finder_steps,
                         help='steps of the final finder phase (default %(default)s)')
-    parser.add_argument('--batch-size', type=int, default=defaults.batch_size)
+    parser.add_argument('--batch-size', type=int, default=defaults.batch_size,
+                        help='pairs per step, all ranks together under torchrun (default '
+                             '%(default)s)')
     parser.add_argument('--lr', type=float, default=defaults.lr)
     parser.add_argument('--seed', type=int, default=defaults.seed)
-    parser.add_argument('--threads', type=int, default=defaults.threads)
+    parser.add_argument('--threads', type=int, default=defaults.threads,
+                        help='torch CPU threads per process (default %(default)s)')
     parser.add_argument('--width', type=float, default=SHIPPED_MODEL.width)
     parser.add_argument('--beam-outside', type=float, default=SHIPPED_MODEL.beam_outside)
     parser.add_argument('--views', type=int, default=SHIPPED_VIEWS,
@@ -525,9 +594,19 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         default=[end for end, _ in defaults.curriculum],
                         help='steps with no / one exemplar distractor (default %(default)s)')
-    parser.add_argument('--resume', action='store_true', help='continue from --out/checkpoint.pt')
+    parser.add_argument('--resume', action='store_true',
+                        help='continue from --out/checkpoint.pt (with any number of ranks)')
+    parser.add_argument('--device', default=DEFAULT_DEVICE,
+                        help='where to train: %s (default %%(default)s: the first GPU if torch '
+                             'sees one; under torchrun each rank takes the GPU of its '
+                             'LOCAL_RANK)' % DEVICE_CHOICES)
     parser.add_argument('--ship', action='store_true',
                         help='also write the weights to the package (%s)' % SHIPPED)
+    add_own_image_arguments(parser, 'train on', 'training')
+    parser.add_argument('--own-share', type=float, default=OWN_SHARE,
+                        help='share of the training pairs drawn from --objects/--hands/'
+                             "--backdrops, the rest from the font's data (default "
+                             '%(default)s)')
     parser.add_argument('--baselines', nargs='*', choices=sorted(BASELINES),
                         help='train these baselines (none named: all) into --out/<name>')
     return parser.parse_args(argv)
@@ -580,6 +659,15 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: Sc
     return 0
 
 
+def training_generator(own: OwnImages, share: float, scene: SceneConfig
+                       ) -> Union[SceneGenerator, MixedGenerator]:
+    """Return the font's training split, with the user's images mixed in at ``share``."""
+    font = font_generator('train', scene)
+    if not own.given:
+        return font
+    return MixedGenerator(font, own_generator(own, 'train', scene), share)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Run ``train``; errors are one line on stderr and exit status 1."""
     args = parse_args(argv)
@@ -620,23 +708,36 @@ def main(argv: Optional[List[str]] = None) -> int:
         runs = [('', model_config)]
     else:
         runs = [(n, BASELINES[n]) for n in args.baselines or sorted(BASELINES)]
+    ranks = Ranks()
     try:
-        generator = font_generator('train', scene)
+        ranks, device = start_ranks(args.device)
+        generator = training_generator(own_images(args), args.own_share, scene)
         if args.calibrate:
+            if ranks.world_size > 1:
+                raise ValueError('--calibrate runs in one process, not under torchrun')
             return calibrate(args, train_config, generator, views=args.views, rule=rule)
         for name, config in runs:
             out_dir = os.path.join(args.out, name)
-            os.makedirs(out_dir, exist_ok=True)
-            sys.stderr.write('training %s into %s\n' % (name or 'the pointing model', out_dir))
-            result = train(config, train_config, generator, out_dir, args.resume, sys.stderr)
-            finish(result, config, train_config, scene, generator, out_dir,
-                   args.ship and args.baselines is None, args.views, rule)
+            if ranks.main:
+                os.makedirs(out_dir, exist_ok=True)
+                sys.stderr.write('training %s into %s on %s, float32, %s\n' % (
+                    name or 'the pointing model', out_dir, describe(device),
+                    '1 process' if ranks.world_size == 1 else '%d ranks (%s)' % (
+                        ranks.world_size, backend())))
+            result = train(config, train_config, generator, out_dir, args.resume, sys.stderr,
+                           device, ranks)
+            if ranks.main:
+                finish(result, config, train_config, scene, generator, out_dir,
+                       args.ship and args.baselines is None, args.views, rule)
     except (AssetError, ValueError, OSError, WeightsError) as error:
-        sys.stderr.write('train: error: %s\n' % error)
+        sys.stderr.write('train: error%s: %s\n' % (
+            ' (rank %d)' % ranks.rank if ranks.world_size > 1 else '', error))
         return 1
     except KeyboardInterrupt:
         sys.stderr.write('\ntrain: interrupted; --resume continues from the last checkpoint\n')
         return 130
+    finally:
+        stop_ranks()
     return 0
 
 

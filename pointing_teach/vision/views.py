@@ -52,7 +52,7 @@ the cell centres are those of the uncropped image.
 
 import math
 from dataclasses import dataclass
-from typing import Dict, Mapping, Tuple
+from typing import Dict, Mapping, Optional, Tuple
 
 import torch
 import torch.nn.functional as F
@@ -112,9 +112,10 @@ class FinderRule:
         """The radius of the taught pixels' square: larger where find turns it."""
         return RADIUS_PX if self.turns == 1 else TURNED_PATCH_RADIUS_PX
 
-    def turn_degrees(self) -> torch.Tensor:
-        """Return the (turns,) angles the object is taught at, 0 first."""
-        return torch.arange(self.turns, dtype=torch.float32) * (360.0 / self.turns)
+    def turn_degrees(self, device: Optional[torch.device] = None) -> torch.Tensor:
+        """Return the (turns,) angles the object is taught at, 0 first, on ``device``."""
+        return torch.arange(self.turns, dtype=torch.float32, device=device) * (
+            360.0 / self.turns)
 
     @property
     def weighs_appearance(self) -> bool:
@@ -132,7 +133,7 @@ def candidate_peaks(similarity: torch.Tensor, count: int = CANDIDATES,
     """
     size = 2 * separation + 1
     highest = F.max_pool2d(similarity[:, None], size, 1, separation)[:, 0]
-    local = torch.where(similarity == highest, similarity, torch.tensor(float('-inf')))
+    local = torch.where(similarity == highest, similarity, similarity.new_tensor(-math.inf))
     return local.flatten(1).topk(min(count, local[0].numel()), 1)
 
 
@@ -175,10 +176,11 @@ def turned_features(net: torch.nn.Module, images: torch.Tensor, points: torch.Te
     x_f = net.backbone(crops.flatten(0, 1))  # (B * N, D, c, c)
     cells = x_f.shape[-1]
     # Where each crop cell's centre lies in the image, then in the attention's cell grid.
-    offsets = torch.arange(cells, dtype=images.dtype) * STRIDE + CELL_OFFSET - TURN_CROP_PX / 2
+    offsets = torch.arange(cells, dtype=images.dtype, device=images.device) * STRIDE + \
+        CELL_OFFSET - TURN_CROP_PX / 2
     cell_points = turned_grid(centres, angles, offsets)
     height, width = attention.shape[-2:]
-    scale = torch.tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
+    scale = images.new_tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
     grid = (cell_points - CELL_OFFSET) / STRIDE * scale - 1.0
     weights = F.grid_sample(attention[:, None], grid.view(batch, count * cells, cells, 2),
                             mode='bilinear', padding_mode='zeros', align_corners=True)
@@ -208,7 +210,8 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int,
     per_view = out['feature'].view(views, batch, -1).transpose(0, 1)  # (B, views, D)
     rule = FinderRule(turns=turns)
     if turns > 1:
-        per_view = turn_table(net, images, peak_xy, attention, per_view, rule.turn_degrees())
+        per_view = turn_table(net, images, peak_xy, attention, per_view,
+                              rule.turn_degrees(images.device))
     combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
                     feature=per_view.reshape(batch, -1),
                     hand_peak=out['hand_peak'].view(views, batch).mean(0),
@@ -230,8 +233,9 @@ def turn_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
     if views > 2:
         raise ValueError('turns need views that are turns themselves: 1 or 2 views, not %d'
                          % views)
-    wanted = (degrees[None, :] + 180.0 * torch.arange(views)[:, None]) % 360.0  # (views, T)
-    shown = 180.0 * torch.arange(views, dtype=degrees.dtype)
+    wanted = (degrees[None, :] + 180.0 * torch.arange(views, device=degrees.device)[:, None]
+              ) % 360.0  # (views, T)
+    shown = 180.0 * torch.arange(views, dtype=degrees.dtype, device=degrees.device)
     distinct = torch.unique(wanted)
     missing = distinct[~torch.isin(distinct, shown)]
     features = torch.cat([per_view, turned_features(net, images, points, attention, missing)],
@@ -258,7 +262,8 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
         views * batch, turns, -1)
     cosine = torch.einsum('bcyx,btc->btyx', F.normalize(x_f, dim=1),
                           F.normalize(per_view, dim=2))
-    prior = rule.turn_prior * (1.0 - torch.cos(torch.deg2rad(rule.turn_degrees()))) / 2.0
+    prior = rule.turn_prior * (1.0 - torch.cos(torch.deg2rad(rule.turn_degrees(images.device)))
+                               ) / 2.0
     similarity, turn = (unmirrored(cosine, views).mean(0) - prior[:, None, None]).max(1)
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
     if not rule.weighs_appearance:
@@ -277,7 +282,7 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
             scores = scores + rule.patch_weight * taught_pixels_correlation(
                 images, points, taught['patch'], turn.flatten(1).gather(1, cells), rule)
         best, chosen = (scores / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
-        peak_xy = points[torch.arange(batch), chosen]
+        peak_xy = points[torch.arange(batch, device=images.device), chosen]
     return {'response': similarity, 'attention': attention,
             'target_xy': soft_argmax(attention), 'peak_xy': peak_xy,
             'presence': net.presence_of(best)}
@@ -293,8 +298,9 @@ def taught_pixels_correlation(images: torch.Tensor, points: torch.Tensor, patche
     if rule.turns == 1:
         return patch_correlation(images, points, patches, rule.max_scale)
     batch, count = points.shape[:2]
-    middle = torch.full((batch, count, 2), patches.shape[-1] / 2.0)
-    turned = turned_squares(patches, middle, rule.turn_degrees()[turns], 2 * RADIUS_PX + 1)
+    middle = patches.new_full((batch, count, 2), patches.shape[-1] / 2.0)
+    turned = turned_squares(patches, middle, rule.turn_degrees(patches.device)[turns],
+                            2 * RADIUS_PX + 1)
     return patch_correlation(images.repeat_interleave(count, 0), points.view(-1, 1, 2),
                              turned.flatten(0, 1), rule.max_scale).view(batch, count)
 

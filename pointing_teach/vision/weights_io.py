@@ -28,11 +28,12 @@ the turns it teaches at; the threshold is calibrated for it and the views), ``ha
 import dataclasses
 import hashlib
 import os
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple, Union
 
 import torch
 from torch import nn
 
+from pointing_teach.vision.devices import resolve_device
 from pointing_teach.vision.model import build_model, ModelConfig, use_precision
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import FinderRule
@@ -78,14 +79,18 @@ def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: flo
 
 
 def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = None,
-                 precision: str = 'auto') -> Tuple[nn.Module, Dict[str, Any]]:
+                 precision: str = 'auto', device: Union[str, torch.device] = 'cpu'
+                 ) -> Tuple[nn.Module, Dict[str, Any]]:
     """Return (model in eval mode, file dict without the state) from ``path`` (None = shipped).
 
-    The model infers in ``precision`` (:func:`model.use_precision`); the dict's ``precision``
-    says which one that is. Raises :class:`WeightsError` for a missing file, an unknown format,
-    a config that differs from ``expected`` (when given) or tensors that do not fit the
-    config, and ValueError for an unknown precision.
+    The tensors are read onto the CPU whatever device saved them, then the model moves to
+    ``device`` (a :func:`.devices.resolve_device` name or a torch device). It infers in
+    ``precision`` (:func:`model.use_precision`); the dict's ``device`` and ``precision`` say
+    which. Raises :class:`WeightsError` for a missing file, an unknown format, a config that
+    differs from ``expected`` (when given) or tensors that do not fit the config, and
+    ValueError (:class:`.devices.DeviceError`) for an unknown precision or device.
     """
+    target = device if isinstance(device, torch.device) else resolve_device(device)
     path = SHIPPED if path is None else path
     if not os.path.isfile(path):
         raise WeightsError('weights file %s not found' % path)
@@ -114,8 +119,9 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     except RuntimeError as error:
         raise WeightsError('%s does not fit its own config %s: %s'
                            % (path, config, str(error).splitlines()[0]))
-    model.eval()
+    model.to(target).eval()
     info = {k: v for k, v in stored.items() if k != 'state_dict'}
+    info['device'] = str(target)
     info['precision'] = use_precision(model, precision)
     # Older files' thresholds were calibrated for one view, then without colours, then
     # without pixels, then without turns.
