@@ -33,6 +33,7 @@ EXECUTABLES = [
     ('train', 'pointing_teach.vision.train:main'),
     ('evaluate', 'pointing_teach.vision.evaluate:main'),
     ('benchmark', 'pointing_teach.benchmarks.cli:main'),
+    ('cutout', 'pointing_teach.vision.cutout:main'),
 ]
 
 ROS_WHEELS = ['ros-jazzy-rclpy[fastrtps]>=7.1', 'ros-jazzy-common-interfaces>=5.3']

@@ -30,6 +30,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 ARCHITECTURE_EXECUTABLES = {
     'camera', 'localizer', 'finder', 'calibration', 'dobot', 'dobot_emulator', 'sim_cell',
     'console', 'cell', 'demo', 'train', 'evaluate', 'benchmark'}
+# Beyond the architecture's table: the photo cut-out helper of docs/own_data.md (issue 19).
+EXTRA_EXECUTABLES = {'cutout'}
 
 
 @pytest.fixture(scope='module')
@@ -77,7 +79,7 @@ def test_install_layout_is_what_ros_expects(sourced):
     for page in ('index.html', 'console.js', 'console.css'):  # what the console serves
         assert (site / 'pointing_teach' / 'console' / 'static' / page).is_file(), page
     scripts = _console_scripts(sourced)
-    assert scripts == ARCHITECTURE_EXECUTABLES
+    assert scripts == ARCHITECTURE_EXECUTABLES | EXTRA_EXECUTABLES
     for name in scripts:
         assert os.access(sourced / 'lib' / 'pointing_teach' / name, os.X_OK), name
 
