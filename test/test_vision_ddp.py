@@ -131,5 +131,14 @@ def test_two_gloo_ranks_train_as_one_process_on_the_same_global_batch(tmp_path) 
     assert_same(resumed[-1], alone[-1], 1e-5)
 
 
+def test_a_process_group_that_cannot_be_joined_is_one_line(monkeypatch) -> None:
+    monkeypatch.setenv('WORLD_SIZE', '2')
+    monkeypatch.setenv('RANK', '1')
+    monkeypatch.delenv('MASTER_ADDR', raising=False)
+    with pytest.raises(distributed.DistributedError,
+                       match='cannot join the ranks torchrun started .*MASTER_ADDR'):
+        distributed.start('cpu')
+
+
 if __name__ == '__main__':
     worker(pathlib.Path(sys.argv[1]))

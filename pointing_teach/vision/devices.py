@@ -62,7 +62,8 @@ def describe(device: torch.device) -> str:
     """Return the device for a log line: 'cpu (2 threads)' or 'cuda:0 (NVIDIA H100 ...)'."""
     if device.type == 'cuda':
         return '%s (%s)' % (device, torch.cuda.get_device_name(device))
-    return '%s (%d threads)' % (device, torch.get_num_threads())
+    threads = torch.get_num_threads()
+    return '%s (%d thread%s)' % (device, threads, '' if threads == 1 else 's')
 
 
 def model_device(net: nn.Module) -> torch.device:

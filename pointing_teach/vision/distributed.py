@@ -37,6 +37,10 @@ from pointing_teach.vision.devices import DeviceError, resolve_device
 COLLECTIVE_TIMEOUT = datetime.timedelta(minutes=10)
 
 
+class DistributedError(ValueError):
+    """The process group cannot be joined, or lost a rank; the message says what happened."""
+
+
 @dataclass(frozen=True)
 class Ranks:
     """This process's place among the training processes (one process: rank 0 of 1)."""
@@ -80,8 +84,13 @@ def start(device_name: str) -> Tuple[Ranks, torch.device]:
         device = torch.device('cuda', int(os.environ.get('LOCAL_RANK', '0')))
         resolve_device(str(device))  # a LOCAL_RANK beyond this machine's GPUs: one line
         torch.cuda.set_device(device)
-    dist.init_process_group('nccl' if device.type == 'cuda' else 'gloo',
-                            timeout=COLLECTIVE_TIMEOUT)
+    try:
+        dist.init_process_group('nccl' if device.type == 'cuda' else 'gloo',
+                                timeout=COLLECTIVE_TIMEOUT)
+    except (RuntimeError, ValueError) as error:  # a missing variable, an unreachable store
+        raise DistributedError('cannot join the ranks torchrun started (%s): start train '
+                               'with torchrun, or without WORLD_SIZE set'
+                               % str(error).splitlines()[0]) from None
     return Ranks(dist.get_rank(), dist.get_world_size()), device
 
 

@@ -838,6 +838,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         sys.stderr.write('train: error%s: %s\n' % (
             ' (rank %d)' % ranks.rank if ranks.world_size > 1 else '', error))
         return 1
+    except torch.distributed.DistError as error:  # another rank died or hung past the timeout
+        sys.stderr.write('train: error (rank %d): the ranks lost each other (%s); --resume '
+                         'continues from the last checkpoint\n'
+                         % (ranks.rank, str(error).splitlines()[0]))
+        return 1
     except KeyboardInterrupt:
         sys.stderr.write('\ntrain: interrupted; --resume continues from the last checkpoint\n')
         return 130
