@@ -20,6 +20,7 @@ configuration keeps every loss term a mean over the pairs (all targets present, 
 negatives), so two shards' averaged gradients are the whole batch's.
 """
 
+import dataclasses
 import os
 import pathlib
 import shutil
@@ -129,6 +130,13 @@ def test_two_gloo_ranks_train_as_one_process_on_the_same_global_batch(tmp_path) 
           on_step=lambda step, model: resumed.append(flat(model)))
     assert len(resumed) == CONFIG.steps - CONFIG.checkpoint_every
     assert_same(resumed[-1], alone[-1], 1e-5)
+
+
+def test_worker_processes_draw_what_the_training_process_draws() -> None:
+    config = dataclasses.replace(CONFIG, steps=3)
+    results = [train(TINY, dataclasses.replace(config, workers=workers), easy_generator())
+               for workers in (0, 2)]
+    assert_same(*(flat(result['model']) for result in results), 0.0)
 
 
 def test_a_process_group_that_cannot_be_joined_is_one_line(monkeypatch) -> None:

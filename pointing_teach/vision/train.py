@@ -136,6 +136,9 @@ class TrainConfig:
     log_every: int = 50  # steps per history record, TensorBoard scalar and line on a pipe
     sample_every: int = 400  # steps per TensorBoard image of sample predictions
     threads: int = 2
+    # Processes drawing the batches ahead of the steps (0: the training process itself). On a
+    # GPU the scenes are what takes the time: 16 pairs take about 0.1 s of one CPU core.
+    workers: int = 0
     # Curriculum: (before step, exemplar distractors (min, max)) phases, then the scene's own
     # range. Alone with the hand, the target teaches x_o objectness in a few hundred steps,
     # and the only other thing the saliency weights show is the hand, whose direction the
@@ -407,6 +410,27 @@ def step_losses(model: torch.nn.Module, batch: Batch, config: TrainConfig,
     return out
 
 
+class StepBatches(torch.utils.data.Dataset):
+    """The batches of a run's steps from ``start`` on, for a DataLoader's worker processes.
+
+    Item i is :func:`step_batch` of step start + i: a pure function of the step, so the
+    workers draw exactly what the training process would, in any order.
+    """
+
+    def __init__(self, phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
+                 ranks: Ranks, start: int) -> None:
+        """Keep what :func:`step_batch` needs."""
+        self.phases, self.config, self.ranks, self.start = phases, config, ranks, start
+
+    def __len__(self) -> int:
+        """Return the steps left."""
+        return self.config.steps - self.start
+
+    def __getitem__(self, index: int) -> Batch:
+        """Return the batch of step ``start + index``."""
+        return step_batch(self.phases, self.config, self.start + index, self.ranks)
+
+
 class StepLoss(torch.nn.Module):
     """:func:`step_losses` of a network as a module: what DistributedDataParallel wraps.
 
@@ -491,10 +515,14 @@ def train(model_config: ModelConfig, train_config: TrainConfig, generator: Scene
     board = TensorBoardLog(out_dir, start) if writes else None
     model.train()
     try:
-        for step in range(start, train_config.steps):
+        batches = torch.utils.data.DataLoader(
+            StepBatches(phases, train_config, ranks, start), batch_size=None,
+            num_workers=train_config.workers,
+            prefetch_factor=4 if train_config.workers else None)
+        for step, batch in zip(range(start, train_config.steps), batches):
             for group in optimizer.param_groups:
                 group['lr'] = learning_rate(train_config, step)
-            batch = step_batch(phases, train_config, step, ranks).to(device)
+            batch = batch.to(device)
             out = runner(batch, focus_on_hand=step >= phases[0][0],
                          finder_phase=step >= train_config.main_steps)
             optimizer.zero_grad(set_to_none=True)
@@ -611,6 +639,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='peak learning rate (default %g, then %g in the finder phase; %g '
                              'with --init)' % (defaults.lr, defaults.finder_lr, FINE_TUNE_LR))
     parser.add_argument('--seed', type=int, default=defaults.seed)
+    parser.add_argument('--workers', type=int, default=defaults.workers,
+                        help='processes drawing the scenes ahead of the steps, per rank; 0 '
+                             'draws them in the training process (default %(default)s; on a '
+                             'GPU give it a few of the CPU cores)')
     parser.add_argument('--threads', type=int, default=defaults.threads,
                         help='torch CPU threads per process (default %(default)s)')
     parser.add_argument('--width', type=float,
@@ -729,7 +761,7 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
                     finder_warmup_steps=FINE_TUNE_WARMUP_STEPS) if fine_tune else {}
     changes = TrainingChanges(share=args.changed_share) if args.changed_share > 0 else None
     return TrainConfig(steps=steps, batch_size=args.batch_size, lr=lr, seed=args.seed,
-                       threads=args.threads,
+                       threads=args.threads, workers=args.workers,
                        curriculum=chosen(given_curriculum, defaults.curriculum, FINAL_PHASE),
                        finder_steps=chosen(args.finder_steps, defaults.finder_steps, steps),
                        changes=changes, **schedule)
@@ -768,6 +800,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                             ' '.join(TRAIN_TOOLS)))
         return 1
     given = [args.steps, args.lr, args.width]
+    if args.workers < 0:
+        sys.stderr.write('train: error: --workers must be 0 or more, not %d\n' % args.workers)
+        return 1
     if min(args.batch_size, args.threads) < 1 or any(v is not None and v <= 0 for v in given):
         sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
                          'must be positive\n')
