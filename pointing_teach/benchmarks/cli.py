@@ -31,6 +31,7 @@ SUBCOMMANDS = {
     'console': 'pointing_teach.benchmarks.console',
     'services': 'pointing_teach.benchmarks.services',
     'transport': 'pointing_teach.benchmarks.transport',
+    'track': 'pointing_teach.benchmarks.track',
 }
 DEFAULT = 'model'
 

@@ -1,0 +1,127 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Follow a taught object from frame to frame at camera rate (ROS-free).
+
+A search of the whole 640x480 view costs the model about ten times what a 158 px window does,
+so while the object is tracked only a window around where it is expected (its last place moved
+on by its last velocity) is warped and searched. The whole view is searched when the window
+loses it, when nothing is tracked yet, and every ``full_search_s`` in case the window holds on to
+a look-alike. One backbone pass per frame except on those frames.
+"""
+
+import dataclasses
+from typing import Optional, Tuple, Union
+
+import numpy as np
+
+from pointing_teach.table_view import RawView, Region, TableView
+from pointing_teach.vision.inference import FindResult, PointingModel
+from pointing_teach.vision.model import RECEPTIVE_FIELD
+
+DEFAULT_WINDOW_PX = 158  # 2 mod 4: the model's mirrored views need no crop
+DEFAULT_FULL_SEARCH_S = 2.0
+View = Union[TableView, RawView]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackStep:
+    """What one frame gave.
+
+    ``pixel`` is the answer in camera pixels (where the object is if ``found``), ``view_pixel``
+    the same in view pixels; ``searched`` the image the model looked at (the window or the
+    whole view) and ``region`` where it lies in the view; ``result`` is in ``searched``'s
+    pixels. ``event`` is 'found' when the object is found after not being tracked, 'lost' when
+    a tracked object is found nowhere in the view, else ''.
+    """
+
+    found: bool
+    pixel: Tuple[float, float]
+    view_pixel: Tuple[float, float]
+    confidence: float
+    whole_view: bool
+    event: str
+    searched: np.ndarray
+    region: Region
+    result: FindResult
+
+
+class Tracker:
+    """Track one object over frames: call :meth:`step` with each frame, in order."""
+
+    def __init__(self, model: PointingModel, window_px: int = DEFAULT_WINDOW_PX,
+                 full_search_s: float = DEFAULT_FULL_SEARCH_S) -> None:
+        """Track with ``model``; ``window_px`` is the window's side in view pixels."""
+        self.model = model
+        self.window_px = max(RECEPTIVE_FIELD, int(window_px))
+        self.full_search_s = float(full_search_s)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the track: the next step searches the whole view."""
+        self._position: Optional[np.ndarray] = None
+        self._velocity = np.zeros(2)
+        self._seen_s = 0.0
+        self._full_s = float('-inf')
+        self.tracking = False
+
+    def step(self, frame: np.ndarray, feature: np.ndarray, view: View, threshold: float,
+             now_s: float) -> TrackStep:
+        """Find the object in ``frame`` through ``view``; ``now_s`` is the frame's time."""
+        if self._position is not None and now_s - self._full_s < self.full_search_s:
+            region = self._window(view.size, now_s)
+            step = self._search(frame, feature, view, region, threshold)
+            if step.found:
+                return self._update(step, now_s, whole=False)
+        region = (0, 0, view.size[0], view.size[1])
+        return self._update(self._search(frame, feature, view, region, threshold), now_s,
+                            whole=True)
+
+    def _window(self, size: Tuple[int, int], now_s: float) -> Region:
+        """Return the window around where the object should be now, inside the view."""
+        expected = self._position + self._velocity * (now_s - self._seen_s)
+        corner = []
+        for centre, side in zip(expected, size):
+            extent = min(self.window_px, side)
+            corner.append(int(np.clip(round(centre - extent / 2), 0, side - extent)))
+        return (corner[0], corner[1], corner[0] + min(self.window_px, size[0]),
+                corner[1] + min(self.window_px, size[1]))
+
+    def _search(self, frame: np.ndarray, feature: np.ndarray, view: View, region: Region,
+                threshold: float) -> TrackStep:
+        searched = view.warp(frame, region)
+        result = self.model.find(searched, feature)
+        in_view = (result.pixel[0] + region[0], result.pixel[1] + region[1])
+        pixel = view.view_to_image([in_view])[0]
+        return TrackStep(result.confidence >= threshold, (float(pixel[0]), float(pixel[1])),
+                         in_view, result.confidence, False, '', searched, region, result)
+
+    def _update(self, step: TrackStep, now_s: float, whole: bool) -> TrackStep:
+        if whole:
+            self._full_s = now_s
+        event = ''
+        if step.found:
+            position = np.array(step.view_pixel)
+            if self._position is not None and not whole and now_s > self._seen_s:
+                self._velocity = (position - self._position) / (now_s - self._seen_s)
+            elif whole:
+                self._velocity = np.zeros(2)
+            self._position, self._seen_s = position, now_s
+            event = '' if self.tracking else 'found'
+            self.tracking = True
+        else:
+            event = 'lost' if self.tracking else ''
+            self.tracking = False
+            self._position = None
+        return dataclasses.replace(step, whole_view=whole, event=event)

@@ -1,0 +1,67 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The tracker follows a moving object through a tilted, distorted camera (the shipped model)."""
+
+import numpy as np
+import pytest
+
+from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene
+from pointing_teach.tracking import Tracker
+from pointing_teach.vision.inference import PointingModel
+
+FPS = 30.0
+
+
+@pytest.fixture(scope='module')
+def model():
+    """Return the shipped model in float32."""
+    return PointingModel.load(precision='float32')
+
+
+@pytest.fixture(scope='module')
+def scene(model):
+    """Return the moving-object scene seen by the 30-degree wide-lens camera."""
+    camera, lens = CAMERAS['tilted']
+    return MovingScene(camera_calibration(camera, lens), 16.25, seed=1, fps=FPS,
+                       speed_mm_s=120.0, scene=model.scene)
+
+
+def test_the_tracker_follows_the_object_in_windows_and_reports_loss_and_recovery(
+        model, scene):
+    feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
+    tracker = Tracker(model, window_px=158, full_search_s=10.0)
+    steps = [tracker.step(scene.frame(index), feature, scene.view, model.threshold,
+                          index / FPS) for index in range(1, 25)]
+    assert [step.event for step in steps] == ['found'] + [''] * 23
+    assert [step.whole_view for step in steps] == [True] + [False] * 23
+    for index, step in enumerate(steps, 1):
+        assert step.found
+        assert np.hypot(*(np.array(step.pixel) - scene.truth(index))) < 4.0, index
+        assert step.searched.shape[:2] == ((step.region[3] - step.region[1]),
+                                           (step.region[2] - step.region[0]))
+    gone = tracker.step(scene.frame(25, target=False), feature, scene.view, model.threshold,
+                        25 / FPS)
+    assert (gone.found, gone.event, gone.whole_view) == (False, 'lost', True)
+    back = tracker.step(scene.frame(26), feature, scene.view, model.threshold, 26 / FPS)
+    assert (back.found, back.event, back.whole_view) == (True, 'found', True)
+    assert np.hypot(*(np.array(back.pixel) - scene.truth(26))) < 4.0
+
+
+def test_the_whole_view_is_searched_again_after_full_search_s(model, scene):
+    feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
+    tracker = Tracker(model, window_px=158, full_search_s=0.09)
+    whole = [tracker.step(scene.frame(index), feature, scene.view, model.threshold,
+                          index / FPS).whole_view for index in range(1, 9)]
+    assert whole == [True, False, False, True, False, False, True, False]
