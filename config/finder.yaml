@@ -6,5 +6,11 @@ finder:
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects, shared with the localizer
     object: ''               # id to find; empty: the most recently taught object
     track: false             # true: find the object in every new frame, publish object_pixel
+    track_window_px: 158     # tracking searches this window around where the object was
+    track_full_search_s: 2.0 # and the whole view this often (and when the window loses it)
     max_image_age_s: 2.0
+    table_view: true         # with a calibration: the model sees a top-down view of the table
+    calibration_file: ''     # empty: the calibration node's, $ROS_HOME/pointing_teach/calibration.yaml
+    object_size_mm: 16.25    # typical object size: the view shows it at the model's trained 26 px
+    max_view_px: 1024        # longest side of the table view
     # confidence_threshold defaults to the threshold shipped with the weights; set it to override.

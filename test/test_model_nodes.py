@@ -27,9 +27,13 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.time import Time
 from sensor_msgs.msg import Image
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene
 from pointing_teach.library import ObjectLibrary
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
@@ -55,10 +59,13 @@ class Cell:
                  **finder_parameters):
         self.spin_until = spin_until
         self._call = call
-        library = Parameter('library_dir', value=str(library_dir))
+        # No calibration (unless a test writes one there): the raw-frame path.
+        shared = [Parameter('library_dir', value=str(library_dir)),
+                  Parameter('calibration_file',
+                            value=str(library_dir.parent / 'calibration.yaml'))]
         self.localizer = LocalizerNode(model=model, context=context,
-                                       parameter_overrides=[library])
-        self.finder = FinderNode(model=model, context=context, parameter_overrides=[library] + [
+                                       parameter_overrides=shared)
+        self.finder = FinderNode(model=model, context=context, parameter_overrides=shared + [
             Parameter(k, value=v) for k, v in finder_parameters.items()])
         self.client = rclpy.create_node('client', context=context)
         self.camera = self.client.create_publisher(Image, 'image_raw', 1)
@@ -191,13 +198,18 @@ def test_tracking_publishes_every_new_frame(ros_context, executor, spin_until, c
                 confidence_threshold=0.0)
     cell.show(scene)
     assert cell.call('teach_object').success
-    assert cell.finder._track_timer.is_canceled()  # no idle ticks while not tracking
+    cell.show(scene)
+    assert cell.received['object_pixel'] == []  # no work on frames while not tracking
     cell.finder.set_parameters([Parameter('track', value=True)])
     for _ in range(3):
         cell.show(scene)
     assert spin_until(lambda: len(cell.received['object_pixel']) >= 2, timeout=10.0)
     cell.finder.set_parameters([Parameter('track', value=False)])
-    assert cell.finder._track_timer.is_canceled()
+    spin_until(lambda: False, timeout=0.3)
+    published = len(cell.received['object_pixel'])
+    cell.show(scene)
+    spin_until(lambda: False, timeout=0.3)
+    assert len(cell.received['object_pixel']) == published
 
 
 def test_the_precision_parameter_sets_the_backbone_arithmetic(ros_context, tmp_path):
@@ -378,3 +390,56 @@ def test_the_library_is_listed_renamed_and_forgotten_over_ros(cell, scene, tiny_
     cell.finder.set_parameters([Parameter('object', value='red_cup'),
                                 Parameter('confidence_threshold', value=0.0)])
     assert cell.call('find_object').message.startswith('red_cup: found')
+
+
+# Issue 18: the table view and tracking at camera rate, with the shipped model.
+
+@pytest.fixture(scope='module')
+def shipped_model():
+    """Return the shipped model in float32."""
+    return PointingModel.load(precision='float32')
+
+
+def stamp_of(index: int):
+    """Return the stamp of frame ``index`` of a 30 fps camera started at t = 1000 s."""
+    return Time(seconds=1000.0 + index / 30.0).to_msg()
+
+
+def test_with_a_calibration_teach_and_track_run_on_the_table_view(
+        ros_context, executor, spin_until, call, shipped_model, tmp_path):
+    camera, lens = CAMERAS['tilted']
+    scene = MovingScene(camera_calibration(camera, lens), 16.25, seed=2,
+                        speed_mm_s=120.0, scene=shipped_model.scene)
+    scene.calibration.save(tmp_path / 'calibration.yaml')
+    cell = Cell(ros_context, executor, spin_until, call, shipped_model, tmp_path / 'objects',
+                track_full_search_s=30.0)
+    states = []
+    cell.client.create_subscription(String, 'finder/track_state', states.append, QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    cell.show(scene.frame(0, hand=True))
+    response = cell.call('teach_object')
+    assert response.success, response.message
+    assert cell.spin_until(lambda: cell.received['taught_object'], timeout=5.0)
+    taught = cell.received['taught_object'][0].point
+    assert np.hypot(taught.x - scene.truth(0)[0], taught.y - scene.truth(0)[1]) < 4.0
+    # Overlays show the model's view of the table, not the camera frame.
+    overlay = image_to_array(cell.received['localizer/attention'][0])
+    assert overlay.shape[:2] == (scene.view.size[1], scene.view.size[0])
+
+    cell.finder.set_parameters([Parameter('track', value=True)])
+    for index in range(1, 61):
+        msg = array_to_image(scene.frame(index), 'rgb8')
+        msg.header.stamp = stamp_of(index)
+        cell.camera.publish(msg)
+        spin_until(lambda: False, timeout=1 / 30)
+    spin_until(lambda: False, timeout=1.0)
+    stamps = {(stamp_of(index).sec, stamp_of(index).nanosec): index for index in range(61)}
+    tracked = [(stamps[(msg.header.stamp.sec, msg.header.stamp.nanosec)], msg.point)
+               for msg in cell.received['object_pixel']]
+    assert len(tracked) >= 10, 'only %d of 60 frames tracked' % len(tracked)
+    for index, point in tracked:
+        truth = scene.truth(index)
+        assert np.hypot(point.x - truth[0], point.y - truth[1]) < 4.0, index
+    assert [state.data.split()[0] for state in states][-1] == 'found'
+    cell.finder.set_parameters([Parameter('track', value=False)])
+    assert spin_until(lambda: states[-1].data == 'off', timeout=5.0)

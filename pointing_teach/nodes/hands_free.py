@@ -77,7 +77,7 @@ class HandsFreeTeaching:
         except NoImage:
             self._hold.reset()
             return
-        result = node.model.teach(image.rgb)
+        result = node.model.teach(node.view_of(image.rgb).warp(image.rgb))
         if self._hold.update(result.pixel, result.confidence, time.monotonic()):
             answer = self._teach(Trigger.Request(), Trigger.Response())
             node.get_logger().info('hands-free teach, the hand held still for %.1f s: %s'

@@ -23,7 +23,7 @@ repeats a lost fragment: a large frame whose fragment is dropped is lost, and a 
 """
 
 import threading
-from typing import List, NamedTuple, Optional
+from typing import Callable, List, NamedTuple, Optional
 
 import cv2
 import numpy as np
@@ -107,6 +107,7 @@ class LatestImage:
         self._msg: Optional[Image] = None
         self._received: Optional[Time] = None
         self.frames_received = 0
+        self.listeners: List[Callable[[], None]] = []  # called after each new frame
         self.subscription = None
         self._subscribe(ReliabilityPolicy.BEST_EFFORT if reliability is None else reliability)
         if reliability is None:
@@ -147,6 +148,31 @@ class LatestImage:
             self._msg = msg
             self._received = self._node.get_clock().now()
             self.frames_received += 1
+        for listener in self.listeners:
+            listener()
+
+    def take_pending(self) -> int:
+        """Take the frames waiting in the subscription's queue now; return how many.
+
+        The newest becomes the latest image. An executor takes one message per subscription
+        per wake-up, so after a long callback the queue holds frames older than the newest
+        one the camera sent; a consumer that wants only the newest frame takes them first.
+        Listeners are not called for these frames.
+        """
+        taken, newest = 0, None
+        subscription = self.subscription
+        with subscription.handle:
+            while True:
+                pending = subscription.handle.take_message(Image, False)
+                if pending is None:
+                    break
+                newest, taken = pending[0], taken + 1
+        if newest is not None:
+            with self._lock:
+                self._msg = newest
+                self._received = self._node.get_clock().now()
+                self.frames_received += taken
+        return taken
 
     @property
     def received_at(self) -> Optional[Time]:

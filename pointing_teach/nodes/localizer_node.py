@@ -84,7 +84,9 @@ class LocalizerNode(ModelNode):
         except (NoImage, ValueError) as error:
             response.success, response.message = False, str(error)
             return response
-        result = self.model.teach(image.rgb)
+        view = self.view_of(image.rgb)
+        seen = view.warp(image.rgb)
+        result = self.model.teach(seen)
         if not result.hand_seen and self.get_parameter('require_hand').value:
             response.success = False
             response.message = (
@@ -94,22 +96,24 @@ class LocalizerNode(ModelNode):
                 % (result.hand_score, self.model.hand_threshold))
             self.get_logger().info(response.message)
             return response
+        pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
         try:
+            # The exemplar as the model saw it: on the table view, at the trained scale.
             taught = self.library.save(
                 result.feature, self.model.weights_sha256,
-                crop_around(image.rgb, result.pixel, self.get_parameter('exemplar_crop_px').value),
-                result.pixel, object_id=label, confidence=result.confidence)
+                crop_around(seen, result.pixel, self.get_parameter('exemplar_crop_px').value),
+                pixel, object_id=label, confidence=result.confidence)
         except (LibraryError, OSError, ValueError) as error:
             response.success = False
             response.message = 'could not store the object in %s: %s' % (
                 self.library.directory, error)
             return response
-        self._taught.publish(self.pixel_message(image.header, result.pixel))
-        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(image.rgb, result),
+        self._taught.publish(self.pixel_message(image.header, pixel))
+        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
                              image.header)
         response.success = True
         response.message = '%s: taught at pixel (%.1f, %.1f), confidence %.2f' % (
-            taught.id, result.pixel[0], result.pixel[1], result.confidence)
+            taught.id, pixel[0], pixel[1], result.confidence)
         self.get_logger().info(response.message)
         return response
 

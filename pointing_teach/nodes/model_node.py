@@ -12,12 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the localizer and the finder share: the model, the library, the latest image."""
+"""What the localizer and the finder share: the model, the library, the latest image, the view.
 
-from typing import Callable
+With a camera-to-robot calibration (the calibration node's file) both run the model on the same
+top-down view of the table at the model's trained scale (:mod:`pointing_teach.table_view`), so
+teach and find see objects alike wherever and however the camera is mounted; the pixels they
+publish are camera pixels. Without one they run on the raw frame, as the model was trained.
+"""
+
+import os
+from typing import Callable, Optional, Tuple, Union
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Header
 
@@ -27,7 +35,11 @@ from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
 from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.robot.calibration import Calibration, CalibrationError, \
+    default_calibration_path
+from pointing_teach.table_view import DEFAULT_MAX_SIDE_PX, RawView, TableView, view_scale
 from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
+from pointing_teach.vision.model import RECEPTIVE_FIELD
 from pointing_teach.vision.weights_io import WeightsError
 
 
@@ -41,7 +53,21 @@ MODEL_PARAMETERS: ParameterTable = {
                     'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
     'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
                         'refused', {}),
+    'table_view': (True, 'With a calibration, run the model on a top-down view of the table at '
+                   'its trained scale; false: on the raw camera frame', {}),
+    'calibration_file': ('', 'The camera-to-robot calibration the table view is made from '
+                         '(empty = $ROS_HOME/pointing_teach/calibration.yaml, where the '
+                         'calibration node writes it); read again when it changes', {}),
+    # The ideal simulated world's objects: 22-30 px at its camera's 1.6 px/mm.
+    'object_size_mm': (16.25, 'Typical size (longer side) of the objects on the table, mm: the '
+                       'table view shows it at the size the model was trained at', {
+                           'floating_point_range': [
+                               FloatingPointRange(from_value=1.0, to_value=1000.0)]}),
+    'max_view_px': (DEFAULT_MAX_SIDE_PX, 'Longest side of the table view, px; a larger '
+                    'footprint is cut around what the image centre sees', {
+                        'integer_range': [IntegerRange(from_value=64, to_value=8192)]}),
 }
+View = Union[TableView, RawView]
 
 
 class ModelNode(GuardedNode):
@@ -61,6 +87,9 @@ class ModelNode(GuardedNode):
         self.library = ObjectLibrary(library_dir)
         self.inference_group = MutuallyExclusiveCallbackGroup()
         self.latest = LatestImage(self)
+        self._view_key: Optional[tuple] = None
+        self._view: Optional[TableView] = None
+        self._view_note = ''
 
     def _load_model(self) -> PointingModel:
         path = str(self.get_parameter('weights').value) or None
@@ -86,6 +115,65 @@ class ModelNode(GuardedNode):
             raise NoImage('the latest image on %s cannot be used: %s; publish larger frames'
                           % (self.latest.subscription.topic_name, error)) from None
         return image
+
+    def view_of(self, image: np.ndarray) -> View:
+        """Return the view the model looks through at frames like ``image``.
+
+        The table view when there is a usable calibration for frames of this size and
+        ``table_view`` is on, else the raw frame. The calibration file is looked at on every
+        call (one stat) and read again when it changed; what the node runs on is logged when
+        it changes, so a missing calibration is said once, not per frame.
+        """
+        height, width = image.shape[:2]
+        path = str(self.get_parameter('calibration_file').value) or str(
+            default_calibration_path())
+        try:
+            stamp = os.stat(path).st_mtime_ns
+        except OSError:
+            stamp = None
+        key = (bool(self.get_parameter('table_view').value), path, stamp, width, height,
+               float(self.get_parameter('object_size_mm').value),
+               int(self.get_parameter('max_view_px').value))
+        if key != self._view_key:
+            self._view, note = self._make_view(key)
+            self._view_key = key
+            if note != self._view_note:
+                self._view_note = note
+                self.get_logger().info(note)
+        return self._view if self._view is not None else RawView((width, height))
+
+    def _make_view(self, key: tuple) -> Tuple[Optional[TableView], str]:
+        """Return (the table view or None, the line saying what the model runs on)."""
+        enabled, path, stamp, width, height, size_mm, max_side = key
+        low, high = self.model.scene.object_size_px
+        raw = ('the model runs on the raw camera frame, where objects must appear at the '
+               '%d-%d px it was trained at' % (low, high))
+        if not enabled:
+            return None, 'table_view is false: ' + raw
+        if stamp is None:
+            return None, 'no calibration at %s (call /calibrate): %s' % (path, raw)
+        try:
+            calibration = Calibration.load(path)
+        except CalibrationError as error:
+            return None, '%s; meanwhile %s' % (error, raw)
+        if calibration.image_size and tuple(calibration.image_size) != (width, height):
+            return None, ('the calibration %s is of %dx%d images but the camera sends %dx%d: '
+                          'calibrate again; meanwhile %s'
+                          % (path, *calibration.image_size, width, height, raw))
+        scale = view_scale(self.model.scene.object_size_px, size_mm)
+        try:
+            view = TableView.build(calibration, (width, height), scale, max_side)
+        except ValueError as error:
+            return None, 'no table view from %s (%s): %s' % (path, error, raw)
+        if min(view.size) < RECEPTIVE_FIELD:
+            return None, ('the table view from %s would be %dx%d px, smaller than the model '
+                          'takes (%d px): check object_size_mm; meanwhile %s'
+                          % (path, *view.size, RECEPTIVE_FIELD, raw))
+        return view, ('table view from %s: %dx%d px at %.3f px/mm (objects of %g mm at the '
+                      "model's %g px), %s" % (
+                          path, view.size[0], view.size[1], scale, size_mm, scale * size_mm,
+                          'undistorted' if calibration.camera is not None
+                          and calibration.camera.has_distortion() else 'no lens distortion'))
 
     def publish_overlay(self, publisher: ImagePublisher, draw: Callable[[], np.ndarray],
                         header: Header) -> None:
