@@ -17,10 +17,12 @@
 A search of the whole 640x480 view costs the model about ten times what a 158 px window does,
 so while the object is tracked only a window around where it is expected (its last place moved
 on by its last velocity) is warped and searched. The whole view is searched when the window
-loses it, when nothing is tracked yet, and every ``full_search_s`` in case the window holds on to
-a look-alike. One backbone pass per frame except on those frames.
+loses it and when nothing is tracked yet, on the frame itself; and every ``full_search_s`` in
+case the window holds on to a look-alike, on a worker thread beside the windows (its ~100 ms
+would cost a 30 fps camera three frames), the track moving to its answer when that differs.
 """
 
+from concurrent.futures import Future, ThreadPoolExecutor
 import dataclasses
 from typing import Optional, Tuple, Union
 
@@ -58,14 +60,22 @@ class TrackStep:
 
 
 class Tracker:
-    """Track one object over frames: call :meth:`step` with each frame, in order."""
+    """Track one object over frames: call :meth:`step` with each frame, in order.
+
+    With ``background`` the periodic whole-view check runs on a worker thread; :meth:`close`
+    stops it.
+    """
 
     def __init__(self, model: PointingModel, window_px: int = DEFAULT_WINDOW_PX,
-                 full_search_s: float = DEFAULT_FULL_SEARCH_S) -> None:
+                 full_search_s: float = DEFAULT_FULL_SEARCH_S, background: bool = True) -> None:
         """Track with ``model``; ``window_px`` is the window's side in view pixels."""
         self.model = model
         self.window_px = max(RECEPTIVE_FIELD, int(window_px))
         self.full_search_s = float(full_search_s)
+        self._worker = ThreadPoolExecutor(1, 'whole-view') if background else None
+        self._check: Optional[Tuple[Future, float]] = None
+        self.checks = 0  # periodic whole-view checks made, and how many moved the track
+        self.moves = 0
         self.reset()
 
     def reset(self) -> None:
@@ -74,19 +84,58 @@ class Tracker:
         self._velocity = np.zeros(2)
         self._seen_s = 0.0
         self._full_s = float('-inf')
+        self._check = None  # a check still running is ignored
         self.tracking = False
+
+    @property
+    def checking(self) -> bool:
+        """Whether a periodic whole-view check is running on the worker thread."""
+        return self._check is not None and not self._check[0].done()
+
+    def close(self) -> None:
+        """Stop the worker thread (after the check it runs, if any)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
 
     def step(self, frame: np.ndarray, feature: np.ndarray, view: View, threshold: float,
              now_s: float) -> TrackStep:
         """Find the object in ``frame`` through ``view``; ``now_s`` is the frame's time."""
-        if self._position is not None and now_s - self._full_s < self.full_search_s:
-            region = self._window(view.size, now_s)
-            step = self._search(frame, feature, view, region, threshold)
-            if step.found:
-                return self._update(step, now_s, whole=False)
+        self._take_check()
+        if self._position is not None:
+            if now_s - self._full_s >= self.full_search_s and self._worker is not None \
+                    and self._check is None:
+                whole = (0, 0, view.size[0], view.size[1])
+                self._check = (self._worker.submit(self._search, frame, feature, view, whole,
+                                                   threshold), now_s)
+                self._full_s = now_s
+                self.checks += 1
+            if now_s - self._full_s < self.full_search_s or self._worker is not None:
+                step = self._search(frame, feature, view, self._window(view.size, now_s),
+                                    threshold)
+                if step.found:
+                    return self._update(step, now_s, whole=False)
         region = (0, 0, view.size[0], view.size[1])
         return self._update(self._search(frame, feature, view, region, threshold), now_s,
                             whole=True)
+
+    def _take_check(self) -> None:
+        """Fold in a finished whole-view check: move the track if it found the object elsewhere.
+
+        The check saw a frame a few frames back; where its answer is farther than a quarter
+        window from where the track was then, the window had followed something else.
+        """
+        if self._check is None or not self._check[0].done():
+            return
+        future, at_s = self._check
+        self._check = None
+        step = future.result()
+        if not step.found or self._position is None:
+            return
+        then = self._position - self._velocity * (self._seen_s - at_s)
+        if np.hypot(*(np.array(step.view_pixel) - then)) > self.window_px / 4:
+            self._position, self._velocity = np.array(step.view_pixel), np.zeros(2)
+            self._seen_s = at_s
+            self.moves += 1
 
     def _window(self, size: Tuple[int, int], now_s: float) -> Region:
         """Return the window around where the object should be now, inside the view."""

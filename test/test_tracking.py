@@ -14,12 +14,15 @@
 
 """The tracker follows a moving object through a tilted, distorted camera (the shipped model)."""
 
+import time
+
 import numpy as np
 import pytest
 
 from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene
+from pointing_teach.table_view import RawView
 from pointing_teach.tracking import Tracker
-from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.inference import FindResult, PointingModel
 
 FPS = 30.0
 
@@ -61,7 +64,57 @@ def test_the_tracker_follows_the_object_in_windows_and_reports_loss_and_recovery
 
 def test_the_whole_view_is_searched_again_after_full_search_s(model, scene):
     feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
-    tracker = Tracker(model, window_px=158, full_search_s=0.09)
+    tracker = Tracker(model, window_px=158, full_search_s=0.09, background=False)
     whole = [tracker.step(scene.frame(index), feature, scene.view, model.threshold,
                           index / FPS).whole_view for index in range(1, 9)]
     assert whole == [True, False, False, True, False, False, True, False]
+
+
+def test_in_the_background_the_whole_view_check_leaves_every_frame_to_a_window(model, scene):
+    feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
+    tracker = Tracker(model, window_px=158, full_search_s=0.0)
+    try:
+        steps = [tracker.step(scene.frame(index), feature, scene.view, model.threshold,
+                              index / FPS) for index in range(1, 13)]
+    finally:
+        tracker.close()
+    assert [step.whole_view for step in steps] == [True] + [False] * 11
+    assert tracker.checks >= 1 and tracker.moves == 0  # the checks agreed with the windows
+    for index, step in enumerate(steps, 1):
+        assert np.hypot(*(np.array(step.pixel) - scene.truth(index))) < 4.0, index
+
+
+class BrightestPixel:
+    """A stand-in model: the object is the brightest pixel, its confidence its brightness."""
+
+    def find(self, image, feature):
+        grey = image[:, :, 0]
+        row, column = np.unravel_index(int(np.argmax(grey)), grey.shape)
+        return FindResult((column + 0.5, row + 0.5), grey[row, column] / 255.0, True,
+                          np.zeros((1, 1)))
+
+
+def test_a_whole_view_check_that_finds_the_object_elsewhere_moves_the_track():
+    def frame(*spots):
+        image = np.zeros((300, 400, 3), np.uint8)
+        for (x, y), value in spots:
+            image[y, x] = value
+        return image
+
+    tracker = Tracker(BrightestPixel(), window_px=60, full_search_s=0.5)
+    view = RawView((400, 300))
+    try:
+        first = tracker.step(frame(((50, 50), 200)), None, view, 0.5, 0.0)
+        assert first.whole_view and first.pixel == (50.5, 50.5)
+        # A brighter spot outside the window: the window keeps to the first until a check.
+        both = frame(((50, 50), 200), ((300, 200), 250))
+        assert tracker.step(both, None, view, 0.5, 0.1).pixel == (50.5, 50.5)
+        tracker.step(both, None, view, 0.5, 0.6)  # the check starts on this frame
+        deadline = time.monotonic() + 5.0
+        while tracker.checking and time.monotonic() < deadline:
+            time.sleep(0.01)
+        moved = tracker.step(both, None, view, 0.5, 0.7)
+    finally:
+        tracker.close()
+    assert (tracker.checks, tracker.moves) == (1, 1)
+    assert moved.pixel == (300.5, 200.5) and not moved.whole_view

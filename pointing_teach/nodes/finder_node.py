@@ -16,10 +16,12 @@
 
 With ``track`` on it finds the object in every new camera frame and publishes ``object_pixel``
 for each frame it is found in: a window of ``track_window_px`` around where it was is searched,
-the whole view when the window loses it and every ``track_full_search_s``. Each change of the
-track is published on ``finder/track_state`` (std_msgs/String, latched) and logged, its first
-word one of ``found``, ``lost``, ``paused`` or ``off``. Frames that arrive while one is being
-processed are dropped, all but the newest, and counted in the log's summary every 10 s.
+the whole view when the window loses it, and every ``track_full_search_s`` on a worker
+thread beside the windows (the track moves where that check finds the object elsewhere). Each
+change of the track is published on ``finder/track_state`` (std_msgs/String, latched) and
+logged, its first word one of ``found``, ``lost``, ``paused`` or ``off``. Frames that arrive
+while one is being processed are dropped, all but the newest, and counted in the log's summary
+every 10 s.
 """
 
 import time
@@ -90,6 +92,11 @@ class FinderNode(ModelNode):
         self.latest.listeners.append(self._on_frame)
         self._follow_track(bool(self.get_parameter('track').value))
         self.add_post_set_parameters_callback(self._on_parameters_set)
+
+    def destroy_node(self) -> None:
+        """Stop the tracker's whole-view worker with the node."""
+        self._tracker.close()
+        super().destroy_node()
 
     def _follow_track(self, track: bool) -> None:
         self._tracking = track
