@@ -70,8 +70,10 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
     """Return per-node parameter overrides that keep a simulated cell's files in ``directory``."""
     base = directory or str(ros_home() / 'pointing_teach' / 'sim')
     library = Parameter('library_dir', value=base + '/objects')
-    return {'localizer': [library], 'finder': [library],
-            'calibration': [Parameter('calibration_file', value=base + '/calibration.yaml')]}
+    # The localizer and the finder make their table view from the calibration node's file.
+    calibration = Parameter('calibration_file', value=base + '/calibration.yaml')
+    return {'localizer': [library, calibration], 'finder': [library, calibration],
+            'calibration': [calibration]}
 
 
 def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console: bool = False,
