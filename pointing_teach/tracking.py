@@ -162,10 +162,13 @@ class Tracker:
         event = ''
         if step.found:
             position = np.array(step.view_pixel)
-            if self._position is not None and not whole and now_s > self._seen_s:
+            self._velocity = np.zeros(2)
+            # Also after a whole-view search that found it again not far off: a slow search
+            # (a large view, a busy CPU) lets the object move out of a window that does not
+            # move with it, and then every search would be of the whole view.
+            if self._position is not None and now_s > self._seen_s and \
+                    np.hypot(*(position - self._position)) < 2 * self.window_px:
                 self._velocity = (position - self._position) / (now_s - self._seen_s)
-            elif whole:
-                self._velocity = np.zeros(2)
             self._position, self._seen_s = position, now_s
             event = '' if self.tracking else 'found'
             self.tracking = True
