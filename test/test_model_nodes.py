@@ -410,20 +410,26 @@ def test_with_a_calibration_teach_and_track_run_on_the_table_view(
     camera, lens = CAMERAS['tilted']
     scene = MovingScene(camera_calibration(camera, lens), 16.25, seed=2,
                         speed_mm_s=120.0, scene=shipped_model.scene)
-    scene.calibration.save(tmp_path / 'calibration.yaml')
     cell = Cell(ros_context, executor, spin_until, call, shipped_model, tmp_path / 'objects',
                 track_full_search_s=30.0)
     states = []
     cell.client.create_subscription(String, 'finder/track_state', states.append, QoSProfile(
         depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     cell.show(scene.frame(0, hand=True))
+    assert cell.call('teach_object').success  # no calibration yet: on the raw frame
+    assert cell.spin_until(lambda: cell.received['localizer/attention'], timeout=5.0)
+    assert image_to_array(cell.received['localizer/attention'][-1]).shape == (480, 640, 3)
+    # The calibration appears: the next teach makes the table view from it.
+    scene.calibration.save(tmp_path / 'calibration.yaml')
+    cell.received['taught_object'].clear()
     response = cell.call('teach_object')
     assert response.success, response.message
     assert cell.spin_until(lambda: cell.received['taught_object'], timeout=5.0)
     taught = cell.received['taught_object'][0].point
     assert np.hypot(taught.x - scene.truth(0)[0], taught.y - scene.truth(0)[1]) < 4.0
     # Overlays show the model's view of the table, not the camera frame.
-    overlay = image_to_array(cell.received['localizer/attention'][0])
+    assert cell.spin_until(lambda: len(cell.received['localizer/attention']) == 2, timeout=5.0)
+    overlay = image_to_array(cell.received['localizer/attention'][-1])
     assert overlay.shape[:2] == (scene.view.size[1], scene.view.size[0])
 
     cell.finder.set_parameters([Parameter('track', value=True)])

@@ -118,3 +118,12 @@ def test_a_whole_view_check_that_finds_the_object_elsewhere_moves_the_track():
         tracker.close()
     assert (tracker.checks, tracker.moves) == (1, 1)
     assert moved.pixel == (300.5, 200.5) and not moved.whole_view
+
+
+def test_benchmark_track_prints_rate_latency_and_losses(capsys):
+    from pointing_teach.benchmarks.cli import main
+
+    assert main(['track', '--camera', 'ideal', '--frames', '12', '--precision', 'float32']) == 0
+    out = capsys.readouterr().out
+    assert 'ideal camera 640x480 at 30 fps' in out and 'float32' in out and 'cpu ' in out
+    assert 'sustained' in out and 'latency ms: median' in out and 'lost ' in out
