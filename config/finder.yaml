@@ -7,6 +7,7 @@ finder:
     object: ''               # id to find; empty: the most recently taught object
     track: false             # true: find the object in every new frame, publish object_pixel
     track_window_px: 158     # tracking searches this window around where the object was
+    track_window_views: 1    # with this many of the model's mirrored views (fewer: faster)
     track_full_search_s: 2.0 # and the whole view this often (and when the window loses it)
     max_image_age_s: 2.0
     table_view: true         # with a calibration: the model sees a top-down view of the table

@@ -33,6 +33,9 @@ from pointing_teach.vision.inference import FindResult, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
 
 DEFAULT_WINDOW_PX = 158  # 2 mod 4: the model's mirrored views need no crop
+# Windows combine fewer mirrored views than the weights' (2): where the object just was, one
+# view finds it as surely and costs 35-45 % less; whole-view searches keep all of them.
+DEFAULT_WINDOW_VIEWS = 1
 DEFAULT_FULL_SEARCH_S = 2.0
 View = Union[TableView, RawView]
 
@@ -67,9 +70,17 @@ class Tracker:
     """
 
     def __init__(self, model: PointingModel, window_px: int = DEFAULT_WINDOW_PX,
-                 full_search_s: float = DEFAULT_FULL_SEARCH_S, background: bool = True) -> None:
-        """Track with ``model``; ``window_px`` is the window's side in view pixels."""
+                 full_search_s: float = DEFAULT_FULL_SEARCH_S, background: bool = True,
+                 window_views: int = DEFAULT_WINDOW_VIEWS) -> None:
+        """Track with ``model``; ``window_px`` is the window's side in view pixels.
+
+        Windows are searched with ``window_views`` of the model's mirrored views (at most its
+        own).
+        """
         self.model = model
+        self.window_views = min(int(window_views), model.views)
+        self._window_model = (model.with_views(self.window_views)
+                              if self.window_views < model.views else model)
         self.window_px = max(RECEPTIVE_FIELD, int(window_px))
         self.full_search_s = float(full_search_s)
         self._worker = ThreadPoolExecutor(1, 'whole-view') if background else None
@@ -111,7 +122,7 @@ class Tracker:
                 self.checks += 1
             if now_s - self._full_s < self.full_search_s or self._worker is not None:
                 step = self._search(frame, feature, view, self._window(view.size, now_s),
-                                    threshold)
+                                    threshold, windowed=True)
                 if step.found:
                     return self._update(step, now_s, whole=False)
         region = (0, 0, view.size[0], view.size[1])
@@ -148,9 +159,13 @@ class Tracker:
                 corner[1] + min(self.window_px, size[1]))
 
     def _search(self, frame: np.ndarray, feature: np.ndarray, view: View, region: Region,
-                threshold: float) -> TrackStep:
+                threshold: float, windowed: bool = False) -> TrackStep:
         searched = view.warp(frame, region)
-        result = self.model.find(searched, feature)
+        if windowed and self._window_model is not self.model:
+            result = self._window_model.find(
+                searched, self.model.feature_for_views(feature, self.window_views))
+        else:
+            result = self.model.find(searched, feature)
         in_view = (result.pixel[0] + region[0], result.pixel[1] + region[1])
         pixel = view.view_to_image([in_view])[0]
         return TrackStep(result.confidence >= threshold, (float(pixel[0]), float(pixel[1])),

@@ -87,6 +87,8 @@ def test_in_the_background_the_whole_view_check_leaves_every_frame_to_a_window(m
 class BrightestPixel:
     """A stand-in model: the object is the brightest pixel, its confidence its brightness."""
 
+    views = 1
+
     def find(self, image, feature):
         grey = image[:, :, 0]
         row, column = np.unravel_index(int(np.argmax(grey)), grey.shape)
@@ -127,3 +129,16 @@ def test_benchmark_track_prints_rate_latency_and_losses(capsys):
     out = capsys.readouterr().out
     assert 'ideal camera 640x480 at 30 fps' in out and 'float32' in out and 'cpu ' in out
     assert 'sustained' in out and 'latency ms: median' in out and 'lost ' in out
+
+
+def test_a_model_with_fewer_views_shares_the_network_and_finds_with_a_cut_feature(model,
+                                                                                  scene):
+    taught = model.teach(scene.view.warp(scene.frame(0, hand=True)))
+    one = model.with_views(1)
+    assert one.net is model.net and (one.views, model.views) == (1, 2)
+    feature = model.feature_for_views(taught.feature, 1)
+    assert feature.shape == (one.feature_dim,) and one.feature_dim < model.feature_dim
+    assert np.array_equal(feature[one.network_dim:], taught.feature[model.network_dim:])
+    found = one.find(scene.view.warp(scene.frame(0)), feature)
+    assert found.found
+    assert np.hypot(*(np.array(found.pixel) - scene.view_position(0))) < 4.0

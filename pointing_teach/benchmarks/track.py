@@ -38,7 +38,8 @@ import torch
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
 from pointing_teach.table_view import TableView, view_scale
-from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, Tracker
+from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
+    DEFAULT_WINDOW_VIEWS, Tracker
 from pointing_teach.vision import assets, scenes
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.inference import PointingModel
@@ -214,6 +215,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the objects' size and the table view's object_size_mm")
     parser.add_argument('--window-px', type=int, default=DEFAULT_WINDOW_PX,
                         help="the finder's track_window_px")
+    parser.add_argument('--window-views', type=int, default=DEFAULT_WINDOW_VIEWS,
+                        help="the finder's track_window_views")
     parser.add_argument('--full-search-s', type=float, default=DEFAULT_FULL_SEARCH_S,
                         help="the finder's track_full_search_s")
     parser.add_argument('--max-error-px', type=float, default=8.0,
@@ -238,7 +241,8 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark track: error: %s\n' % error)
         return 1
-    tracker = Tracker(model, args.window_px, args.full_search_s)
+    tracker = Tracker(model, args.window_px, args.full_search_s,
+                      window_views=args.window_views)
     for frame in frames[:5]:  # warm-up: the first calls of each size allocate
         tracker.step(frame, taught.feature, scene.view, model.threshold, 0.0)
     tracker.reset()
@@ -250,9 +254,10 @@ def run(args: argparse.Namespace) -> int:
     print('track benchmark: %s camera %dx%d at %g fps, view %dx%d at %.2f px/mm, object at '
           '%g mm/s, %d frames' % (args.camera, width, height, args.fps, *scene.view.size,
                                   scene.view.px_per_mm, args.speed_mm_s, args.frames))
-    print('cpu %s, %d torch threads, model %s %s, window %d px, whole view every %g s'
-          % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12], model.precision,
-             tracker.window_px, tracker.full_search_s))
+    print('cpu %s, %d torch threads, model %s %s, window %d px in %d of %d views, whole view '
+          'every %g s' % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12],
+                          model.precision, tracker.window_px, tracker.window_views,
+                          model.views, tracker.full_search_s))
     print('sustained %.1f Hz (%d of %d frames tracked, %d dropped), %d whole-view searches'
           % (tracked / result.duration_s, tracked, result.offered, result.offered - tracked,
              result.whole_view))

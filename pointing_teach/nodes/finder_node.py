@@ -42,7 +42,8 @@ from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import draw_find_overlay
-from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, Tracker
+from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
+    DEFAULT_WINDOW_VIEWS, Tracker
 from pointing_teach.vision.inference import FindResult
 from pointing_teach.vision.model import RECEPTIVE_FIELD
 
@@ -58,6 +59,10 @@ PARAMETERS: ParameterTable = {
                         'around where the object was, in pixels of the view the model sees',
                         {'integer_range': [IntegerRange(from_value=RECEPTIVE_FIELD,
                                                         to_value=4096)]}),
+    'track_window_views': (DEFAULT_WINDOW_VIEWS, 'While tracking, the mirrored views the '
+                           "window search combines (at most the weights' own; fewer is faster)",
+                           {'read_only': True, 'integer_range': [
+                               IntegerRange(from_value=1, to_value=4)]}),
     'track_full_search_s': (DEFAULT_FULL_SEARCH_S, 'While tracking, search the whole view at '
                             'least this often, s (0: every frame)', {
                                 'floating_point_range': [
@@ -81,7 +86,8 @@ class FinderNode(ModelNode):
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(Trigger, 'find_object', self._find_service,
                             callback_group=self.inference_group)
-        self._tracker = Tracker(self.model)
+        self._tracker = Tracker(
+            self.model, window_views=int(self.get_parameter('track_window_views').value))
         self._tracking = False
         self._state = ('off', '')
         self._track_state.publish(String(data='off'))

@@ -34,6 +34,7 @@ The backbone computes in bfloat16 where the CPU does so natively (``precision``,
 :func:`pointing_teach.vision.model.use_precision`).
 """
 
+import copy
 from dataclasses import dataclass
 from typing import Dict, Optional, Tuple
 
@@ -135,6 +136,28 @@ class PointingModel:
         self.input_scale = {'native_size': self.scene.image_size,
                             'object_size_px': self.scene.object_size_px,
                             'hand_size_px': self.scene.hand_size_px}
+
+    def with_views(self, views: int) -> 'PointingModel':
+        """Return this model combining ``views`` mirrored views, on the same network (no copy).
+
+        For a cheaper find where fewer views do (tracking); the threshold stays the one
+        calibrated for the file's views. :meth:`feature_for_views` cuts a taught feature to it.
+        """
+        fewer = copy.copy(self)
+        fewer.views = check_views(views)
+        fewer.network_dim = fewer.views * self.rule.turns * int(self.net.feature_dim)
+        fewer.feature_dim = self.feature_dim - self.network_dim + fewer.network_dim
+        return fewer
+
+    def feature_for_views(self, feature: np.ndarray, views: int) -> np.ndarray:
+        """Return a feature this model taught, cut to the first ``views`` of its views.
+
+        The network part holds one vector per view and turn, view-major, view 0 the image
+        itself: the first views are kept, the colours and the pixels follow unchanged.
+        """
+        feature = np.asarray(feature, dtype=np.float32)
+        kept = check_views(views) * self.rule.turns * int(self.net.feature_dim)
+        return np.concatenate([feature[:kept], feature[self.network_dim:]])
 
     @classmethod
     def load(cls, path: Optional[str] = None, expected: Optional[ModelConfig] = None,
