@@ -135,45 +135,49 @@ class ModelNode(GuardedNode):
                float(self.get_parameter('object_size_mm').value),
                int(self.get_parameter('max_view_px').value))
         if key != self._view_key:
-            self._view, note = self._make_view(key)
+            self._view, note, problem = self._make_view(key)
             self._view_key = key
             if note != self._view_note:
                 self._view_note = note
-                self.get_logger().info(note)
+                (self.get_logger().warning if problem else self.get_logger().info)(note)
         return self._view if self._view is not None else RawView((width, height))
 
-    def _make_view(self, key: tuple) -> Tuple[Optional[TableView], str]:
-        """Return (the table view or None, the line saying what the model runs on)."""
+    def _make_view(self, key: tuple) -> Tuple[Optional[TableView], str, bool]:
+        """Return (the table view or None, the line saying what the model runs on, a problem).
+
+        The third is whether the raw frame is used because of a problem with the calibration.
+        """
         enabled, path, stamp, width, height, size_mm, max_side = key
         low, high = self.model.scene.object_size_px
         raw = ('the model runs on the raw camera frame, where objects must appear at the '
                '%d-%d px it was trained at' % (low, high))
         if not enabled:
-            return None, 'table_view is false: ' + raw
+            return None, 'table_view is false: ' + raw, False
         if stamp is None:
-            return None, 'no calibration at %s (call /calibrate): %s' % (path, raw)
+            return None, 'no calibration at %s (call /calibrate): %s' % (path, raw), False
         try:
             calibration = Calibration.load(path)
         except CalibrationError as error:
-            return None, '%s; meanwhile %s' % (error, raw)
+            return None, '%s; meanwhile %s' % (error, raw), True
         if calibration.image_size and tuple(calibration.image_size) != (width, height):
             return None, ('the calibration %s is of %dx%d images but the camera sends %dx%d: '
                           'calibrate again; meanwhile %s'
-                          % (path, *calibration.image_size, width, height, raw))
+                          % (path, *calibration.image_size, width, height, raw)), True
         scale = view_scale(self.model.scene.object_size_px, size_mm)
         try:
             view = TableView.build(calibration, (width, height), scale, max_side)
         except ValueError as error:
-            return None, 'no table view from %s (%s): %s' % (path, error, raw)
+            return None, 'no table view from %s (%s): %s' % (path, error, raw), True
         if min(view.size) < RECEPTIVE_FIELD:
             return None, ('the table view from %s would be %dx%d px, smaller than the model '
                           'takes (%d px): check object_size_mm; meanwhile %s'
-                          % (path, *view.size, RECEPTIVE_FIELD, raw))
+                          % (path, *view.size, RECEPTIVE_FIELD, raw)), True
         return view, ('table view from %s: %dx%d px at %.3f px/mm (objects of %g mm at the '
                       "model's %g px), %s" % (
                           path, view.size[0], view.size[1], scale, size_mm, scale * size_mm,
                           'undistorted' if calibration.camera is not None
-                          and calibration.camera.has_distortion() else 'no lens distortion'))
+                          and calibration.camera.has_distortion() else 'no lens distortion'),
+                      False)
 
     def publish_overlay(self, publisher: ImagePublisher, draw: Callable[[], np.ndarray],
                         header: Header) -> None:
