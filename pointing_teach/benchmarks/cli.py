@@ -32,6 +32,7 @@ SUBCOMMANDS = {
     'services': 'pointing_teach.benchmarks.services',
     'transport': 'pointing_teach.benchmarks.transport',
     'intrinsics': 'pointing_teach.benchmarks.intrinsics',
+    'track': 'pointing_teach.benchmarks.track',
 }
 DEFAULT = 'model'
 
