@@ -172,12 +172,12 @@ class ModelNode(GuardedNode):
             return None, ('the table view from %s would be %dx%d px, smaller than the model '
                           'takes (%d px): check object_size_mm; meanwhile %s'
                           % (path, *view.size, RECEPTIVE_FIELD, raw)), True
-        return view, ('table view from %s: %dx%d px at %.3f px/mm (objects of %g mm at the '
-                      "model's %g px), %s" % (
-                          path, view.size[0], view.size[1], scale, size_mm, scale * size_mm,
-                          'undistorted' if calibration.camera is not None
-                          and calibration.camera.has_distortion() else 'no lens distortion'),
-                      False)
+        lens = ('undistorted' if calibration.camera is not None
+                and calibration.camera.has_distortion() else 'no lens distortion')
+        note = ("table view from %s: %dx%d px at %.3f px/mm (objects of %g mm at the model's "
+                '%g px), %s' % (path, view.size[0], view.size[1], scale, size_mm,
+                                scale * size_mm, lens))
+        return view, note, False
 
     def publish_overlay(self, publisher: ImagePublisher, draw: Callable[[], np.ndarray],
                         header: Header) -> None:
