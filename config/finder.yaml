@@ -13,5 +13,6 @@ finder:
     table_view: true         # with a calibration: the model sees a top-down view of the table
     calibration_file: ''     # empty: the calibration node's, $ROS_HOME/pointing_teach/calibration.yaml
     object_size_mm: 16.25    # typical object size: the view shows it at the model's trained 26 px
+    view_box_mm: [0.0, 0.0, 0.0, 0.0]  # robot x_min, x_max, y_min, y_max the view keeps to; empty: all it sees
     max_view_px: 1024        # longest side of the table view
     # confidence_threshold defaults to the threshold shipped with the weights; set it to override.

@@ -43,6 +43,7 @@ _EDGE_SAMPLES = 64
 _OUTSIDE_MARGIN = 0.1
 
 Region = Tuple[int, int, int, int]  # x0, y0, x1, y1 view pixels, x1 and y1 exclusive
+TableBox = Tuple[float, float, float, float]  # x_min, x_max, y_min, y_max robot mm
 
 
 def view_scale(object_size_px: Sequence[float], object_size_mm: float) -> float:
@@ -73,12 +74,14 @@ class TableView:
 
     @classmethod
     def build(cls, calibration: Calibration, image_size: Tuple[int, int], px_per_mm: float,
-              max_side_px: int = DEFAULT_MAX_SIDE_PX) -> 'TableView':
+              max_side_px: int = DEFAULT_MAX_SIDE_PX,
+              box_mm: Optional[TableBox] = None) -> 'TableView':
         """Return the view of what a camera of ``image_size`` (w, h) sees of the table.
 
-        The view is the bounding box of the image's footprint on the table, cut to
-        ``max_side_px`` per side around the table point at the image centre. Raises ValueError
-        when the image centre does not see the table (the calibration is not of this camera).
+        The view is the bounding box of the image's footprint on the table, within ``box_mm``
+        (robot x_min, x_max, y_min, y_max) when given, cut to ``max_side_px`` per side around
+        the table point at the image centre. Raises ValueError when the image centre does not
+        see the table (the calibration is not of this camera) or the box misses the footprint.
         """
         if not px_per_mm > 0 or max_side_px < 1:
             raise ValueError('the view needs a positive scale and size, not %r px/mm, %r px'
@@ -88,6 +91,13 @@ class TableView:
         footprint = _footprint_mm(calibration, width, height, side)
         centre = calibration.pixels_to_robot(np.array([[width / 2, height / 2]]))[0]
         low, high = footprint.min(axis=0), footprint.max(axis=0)
+        if box_mm is not None:
+            x_min, x_max, y_min, y_max = box_mm
+            low, high = np.maximum(low, [x_min, y_min]), np.minimum(high, [x_max, y_max])
+            if np.any(low >= high):
+                raise ValueError('the camera sees none of the table box x %g to %g, y %g to %g '
+                                 'mm' % tuple(box_mm))
+            centre = np.clip(centre, low, high)
         # View rows run along -x, columns along -y.
         rows, x_start = _clip(low[0], high[0], centre[0], px_per_mm, max_side_px)
         columns, y_start = _clip(low[1], high[1], centre[1], px_per_mm, max_side_px)

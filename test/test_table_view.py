@@ -109,6 +109,21 @@ def test_a_view_larger_than_max_side_is_cut_around_the_image_centre():
     assert centre == pytest.approx((150, 150), abs=1.0)
 
 
+def test_a_box_keeps_the_view_to_that_part_of_the_table():
+    camera, lens = CAMERAS['thirty degrees, wide lens']
+    calibration = camera_calibration(camera, lens)
+    whole = TableView.build(calibration, camera.size, 0.8)
+    view = TableView.build(calibration, camera.size, 0.8, box_mm=(150.0, 350.0, -120.0, 80.0))
+    assert view.size == (160, 160) and view.origin_mm == pytest.approx((350.0, 80.0))
+    assert whole.size[0] > 300 and whole.size[1] > 160
+    # The same table point, the same camera pixel, whichever view shows it.
+    point = [(262.0, 31.0)]
+    assert view.view_to_image(view.robot_to_view(point)) == pytest.approx(
+        whole.view_to_image(whole.robot_to_view(point)))
+    with pytest.raises(ValueError, match='sees none of the table box'):
+        TableView.build(calibration, camera.size, 0.8, box_mm=(2000.0, 2100.0, 0.0, 10.0))
+
+
 def test_a_camera_much_finer_than_the_view_is_halved_before_the_remap():
     camera = VirtualCamera(px_per_mm=7.0, distance_mm=700.0, size=(1280, 960))
     calibration = camera_calibration(camera, None)

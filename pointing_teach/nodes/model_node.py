@@ -63,6 +63,10 @@ MODEL_PARAMETERS: ParameterTable = {
                        'table view shows it at the size the model was trained at', {
                            'floating_point_range': [
                                FloatingPointRange(from_value=1.0, to_value=1000.0)]}),
+    'view_box_mm': ([0.0, 0.0, 0.0, 0.0], 'The table view shows at most this box of the table, '
+                    'robot x_min, x_max, y_min, y_max (where objects lie and hands point; less '
+                    'table is less to search and to mistake); an empty box: all the camera '
+                    'sees', {}),
     'max_view_px': (DEFAULT_MAX_SIDE_PX, 'Longest side of the table view, px; a larger '
                     'footprint is cut around what the image centre sees', {
                         'integer_range': [IntegerRange(from_value=64, to_value=8192)]}),
@@ -133,7 +137,8 @@ class ModelNode(GuardedNode):
             stamp = None
         key = (bool(self.get_parameter('table_view').value), path, stamp, width, height,
                float(self.get_parameter('object_size_mm').value),
-               int(self.get_parameter('max_view_px').value))
+               int(self.get_parameter('max_view_px').value),
+               tuple(float(v) for v in self.get_parameter('view_box_mm').value))
         if key != self._view_key:
             self._view, note, problem = self._make_view(key)
             self._view_key = key
@@ -147,7 +152,7 @@ class ModelNode(GuardedNode):
 
         The third is whether the raw frame is used because of a problem with the calibration.
         """
-        enabled, path, stamp, width, height, size_mm, max_side = key
+        enabled, path, stamp, width, height, size_mm, max_side, box = key
         low, high = self.model.scene.object_size_px
         raw = ('the model runs on the raw camera frame, where objects must appear at the '
                '%d-%d px it was trained at' % (low, high))
@@ -165,7 +170,11 @@ class ModelNode(GuardedNode):
                           % (path, *calibration.image_size, width, height, raw)), True
         scale = view_scale(self.model.scene.object_size_px, size_mm)
         try:
-            view = TableView.build(calibration, (width, height), scale, max_side)
+            if len(box) != 4:
+                raise ValueError('view_box_mm needs x_min, x_max, y_min, y_max, not %d values'
+                                 % len(box))
+            view = TableView.build(calibration, (width, height), scale, max_side,
+                                   box if box[0] < box[1] and box[2] < box[3] else None)
         except ValueError as error:
             return None, 'no table view from %s (%s): %s' % (path, error, raw), True
         if min(view.size) < RECEPTIVE_FIELD:
