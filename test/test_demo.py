@@ -49,6 +49,28 @@ def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
     assert not (tmp_path / 'ros_home' / 'pointing_teach' / 'calibration.yaml').exists()
 
 
+def test_realistic_rounds_report_the_turn_the_light_and_the_track_rate(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
+    report_path = tmp_path / 'report.json'
+    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--world', 'realistic',
+                        '--track', '--output', str(tmp_path / 'out'), '--json', str(report_path)])
+    report = json.loads(report_path.read_text())
+    summary, rounds = report['summary'], report['rounds']
+    assert status == (0 if summary['picked_right'] == 2 else 1)
+    # The finder's "not here" ends a round before the pick: nothing is picked then.
+    assert summary['picked_wrong'] == sum(
+        r['picked'] is not None and not r['picked_right'] for r in rounds)
+    for r in rounds:
+        assert r['taught'] and math.isfinite(r['teach_pixel_error'])
+        assert -180 < r['yaw_change_deg'] <= 180
+        assert 0.6 < r['light']['exposure'] < 1.4 and len(r['light']['white_balance']) == 3
+        assert math.isfinite(r['track_hz']) == (r['pick_s'] > 0)
+        if not r['found']:
+            assert r['picked'] is None
+    # The realistic world's objects are shown at the trained scale: the teach is on the object.
+    assert min(r['teach_pixel_error'] for r in rounds) < 10.0
+
+
 def shows_board(rgb) -> bool:
     """Whether the default chessboard, the one the simulated cell lays down, is in the image."""
     try:

@@ -39,14 +39,24 @@ import numpy as np
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import Image
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import configure_middleware, shutdown_executor, StartupError
-from pointing_teach.nodes.trigger_client import call_trigger
+from pointing_teach.nodes.trigger_client import call_trigger, READY_TIMEOUT_S
+from pointing_teach.sim.world import Realism, TableLayout
 
 SERVICE_TIMEOUT_S = 120.0
+# The realistic world's objects are 25-40 mm long: the table view shows the middle of that range
+# at the model's trained size (the ideal world's 16.25 mm is the localizer's default).
+REALISTIC_OBJECT_SIZE_MM = float(np.mean(Realism().object_size_mm))
+# The view holds the sim's layout and the hands pointing into it (fingertip up to 80 mm from
+# the object, the hand 60 mm long), not the far table a tilted camera also sees.
+HAND_MARGIN_MM = 140.0
+REALISTIC_VIEW_BOX_MM = [edge + side * HAND_MARGIN_MM for low, high in (
+    TableLayout().x_range_mm, TableLayout().y_range_mm) for edge, side in ((low, -1), (high, 1))]
 
 
 @dataclasses.dataclass
@@ -65,6 +75,9 @@ class Round:
     teach_s: float = math.nan
     find_s: float = math.nan
     pick_s: float = math.nan
+    yaw_change_deg: float = math.nan
+    light: Optional[Dict[str, object]] = None
+    track_hz: float = math.nan
     note: str = ''
 
 
@@ -93,16 +106,20 @@ class Demo:
     """The cell plus a client node driving it."""
 
     def __init__(self, output: str, seed: int, time_scale: float,
-                 weights: Optional[str] = None, world: str = 'ideal'):
+                 weights: Optional[str] = None, world: str = 'ideal', track: bool = False):
         self.output = output
+        self.track = track
         overrides = sim_state_overrides(os.path.join(output, 'state'))
         overrides['sim_cell'] = [
             Parameter('seed', value=seed), Parameter('world', value=world),
             Parameter('emulator_time_scale', value=time_scale),
             Parameter('emulator_link', value=os.path.join(output, 'state', 'sim_magician'))]
-        if weights:
-            for name in ('localizer', 'finder'):
-                overrides[name] = overrides[name] + [Parameter('weights', value=weights)]
+        model = [Parameter('weights', value=weights)] if weights else []
+        if world == 'realistic':
+            model += [Parameter('object_size_mm', value=REALISTIC_OBJECT_SIZE_MM),
+                      Parameter('view_box_mm', value=REALISTIC_VIEW_BOX_MM)]
+        for name in ('localizer', 'finder'):
+            overrides[name] = overrides[name] + model
         self.nodes = build_cell(overrides=overrides)
         self.sim = self.nodes[0]
         # The nodes that work on "the latest image": localizer, finder, calibration.
@@ -115,6 +132,7 @@ class Demo:
             ('taught_object', PointStamped), ('object_pixel', PointStamped),
             ('object_position', PointStamped), ('localizer/attention', Image),
             ('finder/attention', Image))}
+        self._finder_parameters = AsyncParameterClient(self.client, 'finder')
         self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
         self._spinner.start()
 
@@ -150,6 +168,16 @@ class Demo:
             cv2.imwrite(os.path.join(self.output, name),
                         cv2.cvtColor(image_to_array(msg), cv2.COLOR_RGB2BGR))
 
+    def set_tracking(self, on: bool) -> None:
+        """Set the finder's ``track`` parameter over ROS, as a user's ``ros2 param set``."""
+        if not self._finder_parameters.wait_for_services(READY_TIMEOUT_S):
+            raise RuntimeError('the finder offers no parameter services')
+        done = threading.Event()
+        future = self._finder_parameters.set_parameters([Parameter('track', value=on)])
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(SERVICE_TIMEOUT_S) or not future.result().results[0].successful:
+            raise RuntimeError('could not set finder.track to %s' % on)
+
     def calibrate(self) -> str:
         """Lay the board down, calibrate, take it away; return the calibration message."""
         self.call('sim/show_board', True)
@@ -169,6 +197,7 @@ class Demo:
         if not response.success:
             return Round(index, '?', note=response.message)
         result = Round(index, world.target)
+        taught_yaw = _yaw_deg(world, result.target)
         self.fresh_frame()
         counts = {topic: latest.count for topic, latest in self.topics.items()}
         response, result.teach_s = self.call('teach_object')
@@ -183,6 +212,9 @@ class Demo:
                           'round%02d_teach.png' % index)
 
         self.call('sim/shuffle')
+        # The turn and the light the finder faces, against the teach scene's.
+        result.yaw_change_deg = _turn_deg(_yaw_deg(world, result.target) - taught_yaw)
+        result.light = world.truth()['light']
         self.fresh_frame()
         counts = {topic: latest.count for topic, latest in self.topics.items()}
         response, result.find_s = self.call('find_object')
@@ -200,7 +232,14 @@ class Demo:
             return result
 
         truth_xy = world.position_mm(result.target)
+        if self.track:
+            # The finder follows the object while the arm goes for it, once per frame.
+            self.set_tracking(True)
+            tracked = self.topics['object_pixel'].count
         response, result.pick_s = self.call('pick')
+        if self.track:
+            result.track_hz = (self.topics['object_pixel'].count - tracked) / result.pick_s
+            self.set_tracking(False)
         grasp = world.last_grasp
         if grasp is not None:
             result.picked = grasp.attached
@@ -217,6 +256,15 @@ def short_name(name: str) -> str:
     return ' '.join(word for word in name.split() if not word.startswith('U+')) or name
 
 
+def _yaw_deg(world, name: str) -> float:
+    return next(o.yaw_deg for o in world.objects() if o.name == name)
+
+
+def _turn_deg(degrees: float) -> float:
+    """Return a turn in (-180, 180] degrees."""
+    return 180.0 - (180.0 - degrees) % 360.0
+
+
 def _distance(a, b) -> float:
     return float(math.hypot(a[0] - b[0], a[1] - b[1]))
 
@@ -224,11 +272,12 @@ def _distance(a, b) -> float:
 def _stats(values: List[float]) -> Dict[str, float]:
     finite = [v for v in values if not math.isnan(v)]
     if not finite:
-        return {'median': math.nan, 'p95': math.nan}
-    return {'median': float(np.median(finite)), 'p95': float(np.percentile(finite, 95))}
+        return {'median': math.nan, 'p95': math.nan, 'max': math.nan}
+    return {'median': float(np.median(finite)), 'p95': float(np.percentile(finite, 95)),
+            'max': float(np.max(finite))}
 
 
-ROW = '%5s  %-34s  %6s %6s %6s  %8s %8s %8s  %7s %7s %7s'
+ROW = '%5s  %-34s  %6s %6s %6s  %8s %8s %8s  %7s %7s %7s  %5s %5s %5s'
 
 
 def _print_row(r: Round) -> None:
@@ -238,7 +287,9 @@ def _print_row(r: Round) -> None:
     print(ROW % (r.index, short_name(r.target)[:34], 'yes' if r.taught else 'no',
                  'yes' if r.found else 'no', 'yes' if r.picked_right else 'NO',
                  fmt(r.teach_pixel_error), fmt(r.find_pixel_error), fmt(r.position_error_mm),
-                 fmt(r.teach_s, 2), fmt(r.find_s, 2), fmt(r.pick_s, 1))
+                 fmt(r.teach_s, 2), fmt(r.find_s, 2), fmt(r.pick_s, 1),
+                 fmt(r.yaw_change_deg, 0), fmt(r.light['exposure'] if r.light else math.nan, 2),
+                 fmt(r.track_hz, 0))
           + ('  ' + r.note if r.note else ''), flush=True)
 
 
@@ -250,12 +301,16 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
     return {
         'rounds': len(rounds),
         'picked_right': sum(r.picked_right for r in rounds),
+        # A round the finder answers "not here" ends before the pick, so nothing is picked.
+        'not_found': sum(r.taught and not r.found for r in rounds),
+        'picked_wrong': sum(r.picked is not None and not r.picked_right for r in rounds),
         'success_rate': sum(r.picked_right for r in rounds) / max(1, len(rounds)),
         'calibration': calibration,
         'teach_pixel_error': _stats(column('teach_pixel_error')),
         'find_pixel_error': _stats(column('find_pixel_error')),
         'position_error_mm': _stats(column('position_error_mm')),
         'latency_s': {name: _stats(column(name + '_s')) for name in ('teach', 'find', 'pick')},
+        'track_hz': _stats(column('track_hz')),
     }
 
 
@@ -265,11 +320,12 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
     rclpy.init(args=[])
     demo = None
     try:
-        demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world)
+        demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world,
+                    args.track)
         calibration = demo.calibrate()
         progress(calibration)
         print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
-                     'pick mm', 'teach s', 'find s', 'pick s'))
+                     'pick mm', 'teach s', 'find s', 'pick s', 'turn', 'light', 'track'))
         rounds = []
         for index in range(1, args.rounds + 1):
             rounds.append(demo.run_round(index))
@@ -293,6 +349,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated world')
     parser.add_argument('--world', choices=('ideal', 'realistic'), default='ideal',
                         help="the simulated world (sim_cell's world parameter, default ideal)")
+    parser.add_argument('--track', action='store_true',
+                        help='turn finder.track on while the arm picks; report its rate in Hz')
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
     args = parser.parse_args(argv)
@@ -308,11 +366,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('error: %s' % error, file=sys.stderr)
         return 1
     summary = report['summary']
-    print('picked the taught object in %d of %d rounds (%.0f%%); pick position error median '
-          '%.1f mm; teach %.2f s, find %.2f s median over ROS' % (
+    print('picked the taught object in %d of %d rounds (%.0f%%), a wrong one in %d, "not here" '
+          'in %d; pick position error median %.1f mm, max %.1f mm; teach %.2f s, find %.2f s '
+          'median over ROS' % (
               summary['picked_right'], summary['rounds'], 100 * summary['success_rate'],
-              summary['position_error_mm']['median'], summary['latency_s']['teach']['median'],
-              summary['latency_s']['find']['median']))
+              summary['picked_wrong'], summary['not_found'],
+              summary['position_error_mm']['median'], summary['position_error_mm']['max'],
+              summary['latency_s']['teach']['median'], summary['latency_s']['find']['median']))
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json, 'w') as stream:
