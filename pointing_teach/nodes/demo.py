@@ -236,12 +236,14 @@ class Demo:
             # The finder follows the object while the arm goes for it, once per frame.
             self.set_tracking(True)
             tracked = self.topics['object_pixel'].count
+        before = world.last_grasp
         response, result.pick_s = self.call('pick')
         if self.track:
             result.track_hz = (self.topics['object_pixel'].count - tracked) / result.pick_s
             self.set_tracking(False)
+        # A pick the arm refused leaves the last round's grasp: it is not this round's.
         grasp = world.last_grasp
-        if grasp is not None:
+        if grasp is not None and grasp is not before:
             result.picked = grasp.attached
             result.position_error_mm = _distance(grasp.tool_pose[:2], truth_xy)
         result.picked_right = response.success and result.picked == result.target
