@@ -53,7 +53,8 @@ def test_realistic_rounds_report_the_turn_the_light_and_the_track_rate(tmp_path,
     monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
     report_path = tmp_path / 'report.json'
     status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--world', 'realistic',
-                        '--track', '--output', str(tmp_path / 'out'), '--json', str(report_path)])
+                        '--seed', '5', '--track', '--output', str(tmp_path / 'out'),
+                        '--json', str(report_path)])
     report = json.loads(report_path.read_text())
     summary, rounds = report['summary'], report['rounds']
     assert status == (0 if summary['picked_right'] == 2 else 1)
