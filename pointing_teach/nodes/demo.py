@@ -46,17 +46,16 @@ from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import configure_middleware, shutdown_executor, StartupError
 from pointing_teach.nodes.trigger_client import call_trigger, READY_TIMEOUT_S
-from pointing_teach.sim.world import Realism, TableLayout
+from pointing_teach.sim.world import Realism
 
 SERVICE_TIMEOUT_S = 120.0
 # The realistic world's objects are 25-40 mm long: the table view shows the middle of that range
 # at the model's trained size (the ideal world's 16.25 mm is the localizer's default).
 REALISTIC_OBJECT_SIZE_MM = float(np.mean(Realism().object_size_mm))
-# The view holds the sim's layout and the hands pointing into it (fingertip up to 80 mm from
-# the object, the hand 60 mm long), not the far table a tilted camera also sees.
-HAND_MARGIN_MM = 140.0
-REALISTIC_VIEW_BOX_MM = [edge + side * HAND_MARGIN_MM for low, high in (
-    TableLayout().x_range_mm, TableLayout().y_range_mm) for edge, side in ((low, -1), (high, 1))]
+# The view holds the sim's layout (x 215-285, y -100-100 mm) and the hands pointing into it, not
+# the far table a tilted camera also sees. Over 450 pointings (seeds 0-2) the hands' boxes reached
+# x 69-384, y -178-169 mm: further towards the base, where the camera looks from afar.
+REALISTIC_VIEW_BOX_MM = [50.0, 400.0, -200.0, 200.0]
 
 
 @dataclasses.dataclass
