@@ -16,10 +16,11 @@
 
 A search of the whole 640x480 view costs the model about ten times what a 158 px window does,
 so while the object is tracked only a window around where it is expected (its last place moved
-on by its last velocity) is warped and searched. The whole view is searched when the window
-loses it and when nothing is tracked yet, on the frame itself; and every ``full_search_s`` in
-case the window holds on to a look-alike, on a worker thread beside the windows (its ~100 ms
-would cost a 30 fps camera three frames), the track moving to its answer when that differs.
+on by its last velocity) is warped and searched, and one twice as wide when that misses. The
+whole view is searched when both lose it and when nothing is tracked yet, on the frame itself;
+and every ``full_search_s`` in case the window holds on to a look-alike, on a worker thread
+beside the windows (its ~100 ms would cost a 30 fps camera three frames), the track moving to
+its answer when that differs.
 """
 
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -121,10 +122,14 @@ class Tracker:
                 self._full_s = now_s
                 self.checks += 1
             if now_s - self._full_s < self.full_search_s or self._worker is not None:
-                step = self._search(frame, feature, view, self._window(view.size, now_s),
-                                    threshold, windowed=True)
-                if step.found:
-                    return self._update(step, now_s, whole=False)
+                # A window, then one twice as wide (a fast object, a slow frame before): a
+                # quarter and a sixth of a whole 640x480 view's pixels.
+                for side in (self.window_px, 2 * self.window_px):
+                    step = self._search(frame, feature, view,
+                                        self._window(view.size, now_s, side), threshold,
+                                        windowed=True)
+                    if step.found:
+                        return self._update(step, now_s, whole=False)
         region = (0, 0, view.size[0], view.size[1])
         return self._update(self._search(frame, feature, view, region, threshold), now_s,
                             whole=True)
@@ -148,15 +153,15 @@ class Tracker:
             self._seen_s = at_s
             self.moves += 1
 
-    def _window(self, size: Tuple[int, int], now_s: float) -> Region:
+    def _window(self, size: Tuple[int, int], now_s: float, window_px: int) -> Region:
         """Return the window around where the object should be now, inside the view."""
         expected = self._position + self._velocity * (now_s - self._seen_s)
         corner = []
         for centre, side in zip(expected, size):
-            extent = min(self.window_px, side)
+            extent = min(window_px, side)
             corner.append(int(np.clip(round(centre - extent / 2), 0, side - extent)))
-        return (corner[0], corner[1], corner[0] + min(self.window_px, size[0]),
-                corner[1] + min(self.window_px, size[1]))
+        return (corner[0], corner[1], corner[0] + min(window_px, size[0]),
+                corner[1] + min(window_px, size[1]))
 
     def _search(self, frame: np.ndarray, feature: np.ndarray, view: View, region: Region,
                 threshold: float, windowed: bool = False) -> TrackStep:

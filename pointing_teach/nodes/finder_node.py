@@ -15,13 +15,13 @@
 """The ``finder`` node: ``find_object`` localizes a taught object in the latest image.
 
 With ``track`` on it finds the object in every new camera frame and publishes ``object_pixel``
-for each frame it is found in: a window of ``track_window_px`` around where it was is searched,
-the whole view when the window loses it, and every ``track_full_search_s`` on a worker
-thread beside the windows (the track moves where that check finds the object elsewhere). Each
-change of the track is published on ``finder/track_state`` (std_msgs/String, latched) and
-logged, its first word one of ``found``, ``lost``, ``paused`` or ``off``. Frames that arrive
-while one is being processed are dropped, all but the newest, and counted in the log's summary
-every 10 s.
+for each frame it is found in: a window of ``track_window_px`` around where it was is searched
+(then one twice as wide), the whole view when the windows lose it, and every
+``track_full_search_s`` on a worker thread beside the windows (the track moves where that check
+finds the object elsewhere). Each change of the track is published on ``finder/track_state``
+(std_msgs/String, latched) and logged, its first word one of ``found``, ``lost``, ``paused`` or
+``off``. Frames that arrive while one is being processed are dropped, all but the newest, and
+counted in the log's summary every 10 s.
 """
 
 import time
