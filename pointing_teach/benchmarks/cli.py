@@ -46,7 +46,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     subparsers = parser.add_subparsers(dest='target', required=True)
     for name, module_name in SUBCOMMANDS.items():
         module = importlib.import_module(module_name)
-        sub = subparsers.add_parser(name, help=module.DESCRIPTION, description=module.DESCRIPTION)
+        # help is %-formatted by argparse, description is not: one text serves both.
+        sub = subparsers.add_parser(name, help=module.DESCRIPTION.replace('%', '%%'),
+                                    description=module.DESCRIPTION)
         module.add_arguments(sub)
         sub.set_defaults(run=module.run)
     args = parser.parse_args(argv)

@@ -35,7 +35,7 @@ WAIT_FOR_SUBSCRIBER_S = 30.0
 DRAIN_S = 2.0
 
 DESCRIPTION = ('frames delivered / published on image_raw, reliable and best-effort '
-               'publishers (target: >= 99.5 %% at 640x480, 30 fps, 60 s)')
+               'publishers (target: >= 99.5 % at 640x480, 30 fps, 60 s)')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
