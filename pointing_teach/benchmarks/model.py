@@ -22,6 +22,7 @@ from typing import Callable, List
 import numpy as np
 import torch
 
+from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.data import font_generator
 from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOICES
@@ -83,10 +84,10 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d, %d views, %d turns, %s) on %s, %d runs'
+    print('vision model %s (width %g, D=%d, %d views, %d turns, %s) on %s, %s, %d runs'
           % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
              model.views, model.rule.turns, model.precision, describe(model.device),
-             args.runs))
+             cpu_model(), args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))
     return 0

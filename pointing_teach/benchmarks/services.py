@@ -37,6 +37,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from pointing_teach.benchmarks.model import CAMERA_SIZE, timings
+from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.weights_io import WeightsError
@@ -248,8 +249,8 @@ def run(args: argparse.Namespace) -> int:
         print('benchmark services: error: %s' % error, file=sys.stderr)
         return 1
     print('teach_object / find_object round trips vs the bare model %s (%s), %d runs, '
-          'image_raw at %g Hz' % (model.weights_sha256[:12], model.precision, args.runs,
-                                  args.fps))
+          'image_raw at %g Hz, on %s' % (model.weights_sha256[:12], model.precision,
+                                         args.runs, args.fps, cpu_model()))
     print('%-9s %-6s %11s %11s %11s %11s %13s' % (
         'size', 'call', 'bare median', 'bare p95', 'ROS median', 'ROS p95', 'overhead ms'))
     for (size, call), (b, r) in times.items():

@@ -14,10 +14,23 @@
 
 """Timing helpers shared by the benchmarks: repeated runs, median and p95, a printed table."""
 
+import platform
 import time
 from typing import Callable, List, NamedTuple, Sequence
 
 import numpy as np
+
+
+def cpu_model() -> str:
+    """Return the CPU's model name (from /proc/cpuinfo where there is one)."""
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as stream:
+            for line in stream:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 class Timing(NamedTuple):

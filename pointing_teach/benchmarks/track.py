@@ -26,7 +26,6 @@ more than ``--max-error-px`` from the truth.
 import argparse
 import dataclasses
 import math
-import platform
 import sys
 import time
 from typing import List, Optional, Tuple
@@ -35,6 +34,7 @@ import cv2
 import numpy as np
 import torch
 
+from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
 from pointing_teach.table_view import TableView, view_scale
@@ -55,18 +55,6 @@ CAMERAS = {
     'ideal': (VirtualCamera(), None),
     'tilted': (VirtualCamera(px_per_mm=1.5, distance_mm=520.0, tilt_deg=30.0), WIDE_LENS),
 }
-
-
-def cpu_model() -> str:
-    """Return the CPU's model name (from /proc/cpuinfo where there is one)."""
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as stream:
-            for line in stream:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def camera_calibration(camera: VirtualCamera,
