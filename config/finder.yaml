@@ -4,6 +4,8 @@ finder:
     weights: ''              # must be the weights the objects were taught with
     precision: auto          # backbone arithmetic: auto (bfloat16 where native), float32, bfloat16
     device: auto             # where the model runs: auto (a CUDA GPU if any), cpu, cuda, cuda:N
+    turns: 0                 # objects taught at 1 or 12 turns (lying any way round); 0: the file's first, 1;
+                             # the localizer and the finder need the same
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects, shared with the localizer
     object: ''               # id to find; empty: the most recently taught object
     track: false             # true: find the object in every new frame, publish object_pixel

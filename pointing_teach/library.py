@@ -416,7 +416,8 @@ class ObjectLibrary:
         if feature_dim is not None and record['feature_dim'] != feature_dim:
             raise WeightsMismatch(
                 'object %r holds a feature of %d values, but the loaded model compares %d: it '
-                'was not taught by this model (or its file was edited); teach %r again'
+                'was taught at another number of turns or views (give the localizer and the '
+                'finder the same turns) or by another model; teach %r again'
                 % (object_id, record['feature_dim'], feature_dim, object_id))
         exemplar = cv2.imread(str(self.directory / record['exemplar']), cv2.IMREAD_UNCHANGED)
         if exemplar is None:

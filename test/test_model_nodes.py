@@ -43,7 +43,8 @@ from pointing_teach.vision.hand import write_threshold
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.weights_io import save_weights
+from pointing_teach.vision.views import FinderRule
+from pointing_teach.vision.weights_io import rule_record, save_weights
 
 
 @pytest.fixture
@@ -228,6 +229,24 @@ def test_the_precision_parameter_sets_the_backbone_arithmetic(ros_context, tmp_p
     with pytest.raises(StartupError, match=refusal):
         LocalizerNode(context=ros_context,
                       parameter_overrides=overrides + [Parameter('precision', value='half')])
+
+
+def test_the_turns_parameter_picks_the_weights_files_rule(ros_context, tmp_path):
+    path = str(tmp_path / 'tiny.pt')
+    bank = FinderRule(colour_weight=0.6, turns=12, turn_prior=0.08)
+    save_weights(path, build_model(ModelConfig(width=0.125, min_channels=4)), SceneConfig(),
+                 0.5, {}, views=2, other_rules=[rule_record(2, bank, 0.25)])
+    overrides = [Parameter('weights', value=path), Parameter('precision', value='float32'),
+                 Parameter('library_dir', value=str(tmp_path / 'objects'))]
+    node = FinderNode(context=ros_context,
+                      parameter_overrides=overrides + [Parameter('turns', value=12)])
+    try:
+        assert node.model.rule == bank and node.model.threshold == 0.25
+    finally:
+        node.destroy_node()
+    with pytest.raises(StartupError, match=r'no finder rule for 5 turns \(it has 1, 12\)'):
+        LocalizerNode(context=ros_context,
+                      parameter_overrides=overrides + [Parameter('turns', value=5)])
 
 
 # Issue 17: no input brings a node down.

@@ -25,7 +25,10 @@ from pointing_teach.vision.model import (build_model, feature_size, ModelConfig,
                                          native_bfloat16, peak_soft_argmax, soft_argmax,
                                          spatial_softmax)
 from pointing_teach.vision.scenes import SceneConfig
-from pointing_teach.vision.weights_io import FORMAT, load_weights, save_weights, WeightsError
+from pointing_teach.vision.views import FinderRule
+from pointing_teach.vision.weights_io import (calibrated_turns, finder_rule, FORMAT,
+                                              load_weights, rule_record, save_weights,
+                                              WeightsError)
 
 TINY = ModelConfig(width=0.0625, min_channels=4)
 
@@ -163,6 +166,26 @@ def test_weights_round_trip(tmp_path) -> None:
         assert torch.equal(net.teach(images)['feature'], loaded.teach(images)['feature'])
     assert info['threshold'] == 0.42 and info['metrics'] == {'note': 'test'}
     assert len(info['sha256']) == 64 and info['precision'] == 'float32'
+
+
+def test_a_file_with_rules_for_several_turns_loads_the_one_asked_for(tmp_path) -> None:
+    path = str(tmp_path / 'w.pt')
+    bank = FinderRule(colour_weight=0.6, turns=12, turn_prior=0.08)
+    save_weights(path, build_model(TINY), SceneConfig(), 0.42, {}, views=2,
+                 rule=FinderRule(colour_weight=0.6),
+                 other_rules=[rule_record(1, bank, 0.37)])
+    _, first = load_weights(path, precision='float32')
+    assert (first['turns'], first['threshold'], first['views']) == (1, 0.42, 2)
+    _, chosen = load_weights(path, precision='float32', turns=12)
+    assert finder_rule(chosen) == bank and (chosen['threshold'], chosen['views']) == (0.37, 1)
+    assert calibrated_turns(chosen) == calibrated_turns(first) == [1, 12]
+    assert load_weights(path, precision='float32', turns=1)[1]['threshold'] == 0.42
+    with pytest.raises(WeightsError, match=r'no finder rule for 5 turns \(it has 1, 12\): '
+                                           r'calibrate one with train --calibrate'):
+        load_weights(path, turns=5)
+    with pytest.raises(ValueError, match='one rule per number of turns'):
+        save_weights(path, build_model(TINY), SceneConfig(), 0.42, {},
+                     other_rules=[rule_record(1, FinderRule(), 0.3)])
 
 
 def test_bfloat16_inference_stays_close_and_training_stays_float32(tmp_path) -> None:

@@ -39,7 +39,8 @@ from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, 
                                          image_saliency, learning_rate, phase_generators,
                                          pointing_losses, step_batch, step_losses, train,
                                          train_config_from_args, TrainConfig)
-from pointing_teach.vision.weights_io import file_sha256, load_weights, save_weights
+from pointing_teach.vision.weights_io import (calibrated_turns, file_sha256, load_weights,
+                                              save_weights)
 
 EASY_SCENE = SceneConfig(image_size=(94, 94), object_size_px=(16, 18), hand_size_px=(18, 20),
                          hand_distance_px=(16, 30), distractors=(0, 0),
@@ -332,10 +333,20 @@ def test_calibrate_rewrites_a_network_for_another_rule_and_keeps_its_metrics(
     save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {'wall_s': 12.0},
                  views=2)
     out = tmp_path / 'calibrated'
-    assert train_cli.main(['--calibrate', source, '--out', str(out), '--turns', '4',
-                           '--views', '1']) == 0
+    threads = torch.get_num_threads()
+    try:
+        assert train_cli.main(['--calibrate', source, '--out', str(out), '--turns', '4',
+                               '--other-turns', '1', '4', '--views', '1', '--threads',
+                               '1']) == 0
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(threads)
     model = PointingModel.load(str(out / 'weights.pt'))
     assert model.views == 1 and model.rule.turns == 4 and model.rule.patch_weight == 1.0
+    assert model.rule.turn_prior == train_cli.BANK_TURN_PRIOR
+    as_shown = PointingModel.load(str(out / 'weights.pt'), turns=1)
+    assert as_shown.rule.turn_prior == 0.0 and as_shown.threshold != model.threshold
+    assert calibrated_turns(load_weights(str(out / 'weights.pt'))[1]) == [1, 4]
     assert model.metrics['wall_s'] == 12.0 and 'threshold_calibration' in model.metrics
     assert model.threshold != 0.5
     assert train_cli.main(['--calibrate', str(tmp_path / 'missing.pt'), '--out',
@@ -367,7 +378,7 @@ def test_a_fine_tune_starts_from_its_weights_and_writes_a_loadable_file(tmp_path
     save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {}, views=2)
     out = tmp_path / 'fine'
     argv = ['--init', source, '--out', str(out), '--steps', '1', '--batch-size', '4',
-            '--threads', '1', '--changed-share', '0.5']
+            '--threads', '1', '--changed-share', '0.5', '--other-turns']
     assert train_cli.main(argv) == 0
     config = train_config_from_args(train_cli.parse_args(argv))
     initial, _ = load_weights(source, precision='float32')
@@ -383,6 +394,7 @@ def test_a_fine_tune_starts_from_its_weights_and_writes_a_loadable_file(tmp_path
     model = PointingModel.load(str(out / 'weights.pt'))
     assert model.views == 2 and 'threshold_calibration' in model.metrics
     assert model.metrics['hand_presence']['pairs'] == 400
+    assert calibrated_turns(load_weights(str(out / 'weights.pt'))[1]) == [1]
     tuned, _ = load_weights(str(out / 'weights.pt'), precision='float32')
     moved = [not torch.equal(a, b) for a, b in zip(initial.state_dict().values(),
                                                    tuned.state_dict().values())]

@@ -42,6 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--warmup', type=int, default=5, help='untimed calls first')
     parser.add_argument('--views', type=int, default=None,
                         help='mirrored views per call, 1-4 (default: those of the weights)')
+    parser.add_argument('--turns', type=int, default=None,
+                        help="the weights file's rule for this many turns (default: its first)")
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     try:
         model = PointingModel.load(args.weights, views=args.views, precision=args.precision,
-                                   device=args.device)
+                                   device=args.device, turns=args.turns)
         native = model.scene.image_size
         rows = []
         for size in (native, CAMERA_SIZE):

@@ -52,6 +52,10 @@ MODEL_PARAMETERS: ParameterTable = {
                   'or GPU computes it natively, else float32), float32 or bfloat16', READ_ONLY),
     'device': (DEFAULT_DEVICE, 'Where the model runs: auto (the first CUDA GPU if torch sees '
                'one, else the CPU), cpu, cuda or cuda:N', READ_ONLY),
+    'turns': (0, 'Turns each object is taught at, so that find sees it lying any way round: a '
+              'number the weights file has a rule for (the shipped: 1 or 12), 0 for its first; '
+              'the localizer and the finder need the same', {
+                  **READ_ONLY, 'integer_range': [IntegerRange(from_value=0, to_value=360)]}),
     'library_dir': ('', 'Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
                     'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
     'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
@@ -100,14 +104,17 @@ class ModelNode(GuardedNode):
 
     def _load_model(self) -> PointingModel:
         path = str(self.get_parameter('weights').value) or None
+        turns = int(self.get_parameter('turns').value) or None
         try:
             model = PointingModel.load(path, precision=str(self.get_parameter('precision').value),
-                                       device=str(self.get_parameter('device').value))
+                                       device=str(self.get_parameter('device').value),
+                                       turns=turns)
         except (WeightsError, ValueError) as error:
             raise StartupError(str(error)) from None
-        self.get_logger().info('model %s, %s backbone on %s'
+        self.get_logger().info('model %s, %s backbone on %s, objects taught at %d turn%s'
                                % (model.weights_sha256[:12], model.precision,
-                                  describe(model.device)))
+                                  describe(model.device), model.rule.turns,
+                                  '' if model.rule.turns == 1 else 's'))
         return model
 
     @property

@@ -202,6 +202,9 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--device', default=DEFAULT_DEVICE,
                         help='where the model runs: %s (default %%(default)s: the first GPU if '
                              'torch sees one)' % DEVICE_CHOICES)
+    parser.add_argument('--turns', type=int,
+                        help="use the weights file's rule for this many turns (default: its "
+                             'first; the shipped file has 1 and 12)')
     parser.add_argument('--robustness', action='store_true',
                         help='measure the pairs under turns, sizes, light, blur and camera '
                              'changes (--samples per condition) instead of Tables I and II')
@@ -218,7 +221,8 @@ def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[
     """Return what the results were measured with, for the JSON."""
     return {'samples': samples, 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
             'views': info['views'], 'colour_weight': info['colour_weight'],
-            'patch_weight': info['patch_weight'], 'precision': info['precision'],
+            'patch_weight': info['patch_weight'], 'turns': info['turns'],
+            'turn_prior': info['turn_prior'], 'precision': info['precision'],
             'device': info['device'],
             'test_set': 'held-out objects and hands' if not own_images(args).given
             else 'user folders: %s' % own_images(args).describe()}
@@ -226,7 +230,8 @@ def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[
 
 def run(args: argparse.Namespace) -> Dict[str, object]:
     """Evaluate the weights and the baselines; return the JSON-able results."""
-    net, info = load_weights(args.weights, precision=args.precision, device=args.device)
+    net, info = load_weights(args.weights, precision=args.precision, device=args.device,
+                             turns=args.turns)
     generator = test_generator(args, scene_from_dict(info['scene']))
     if args.robustness:
         if args.figure:

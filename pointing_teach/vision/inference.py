@@ -165,12 +165,13 @@ class PointingModel:
     @classmethod
     def load(cls, path: Optional[str] = None, expected: Optional[ModelConfig] = None,
              views: Optional[int] = None, precision: str = 'auto',
-             device: str = 'cpu') -> 'PointingModel':
+             device: str = 'cpu', turns: Optional[int] = None) -> 'PointingModel':
         """Load ``path`` (None = the shipped weights) onto ``device`` (:mod:`.devices`).
 
-        See :func:`weights_io.load_weights`.
+        ``turns`` picks the file's rule for that many turns (None: its first). See
+        :func:`weights_io.load_weights`.
         """
-        return cls(*load_weights(path, expected, precision, device), views=views)
+        return cls(*load_weights(path, expected, precision, device, turns), views=views)
 
     def teach(self, image_rgb: np.ndarray) -> TeachResult:
         """Find the object the hand points at; return its location and feature."""

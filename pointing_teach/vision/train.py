@@ -58,7 +58,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Optional, TextIO, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, TextIO, Tuple, Union
 
 import numpy as np
 import torch
@@ -82,8 +82,8 @@ from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Pro
                                            TensorBoardLog, TRAIN_TOOLS)
 from pointing_teach.vision.scenes import Recolouring, SceneChange, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
-from pointing_teach.vision.weights_io import (load_weights, save_weights, scene_from_dict,
-                                              SHIPPED, WeightsError)
+from pointing_teach.vision.weights_io import (load_weights, rule_record, save_weights,
+                                              scene_from_dict, SHIPPED, WeightsError)
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
@@ -99,6 +99,10 @@ SAMPLE_PAIRS = 4  # pairs in each TensorBoard image of sample predictions
 OWN_SHARE = 0.5
 SHIPPED_TURNS = 1  # turns the object is taught at (views.py; docs/vision.md)
 SHIPPED_TURN_PRIOR = 0.0  # what a half turn costs against the object as taught
+# The file's other rule: objects taught at 12 turns, for cells where they lie any way round
+# (the realistic world); its prior was placed on training-split pairs (docs/vision.md).
+SHIPPED_OTHER_TURNS = (12,)
+BANK_TURN_PRIOR = 0.08
 # ``train --init``: a fine-tune of a trained network, all of it with the finder phase's losses
 # and on the curriculum's final scenes (the network learned the earlier ones), at a lower
 # learning rate than either phase from scratch (docs/vision.md, "Fine-tuning").
@@ -667,9 +671,16 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--turns', type=int, default=SHIPPED_TURNS,
                         help='turns the finder teaches each object at, 1 for as shown only; the '
                              'presence threshold is calibrated for them (default %(default)s)')
-    parser.add_argument('--turn-prior', type=float, default=SHIPPED_TURN_PRIOR,
+    parser.add_argument('--turn-prior', type=float,
                         help="what a half turn costs in the finder's similarity against the "
-                             'object as taught (default %(default)s)')
+                             'object as taught (default %g for 1 turn, %g for more)'
+                             % (SHIPPED_TURN_PRIOR, BANK_TURN_PRIOR))
+    parser.add_argument('--other-turns', type=int, nargs='*', default=list(SHIPPED_OTHER_TURNS),
+                        metavar='TURNS',
+                        help='also calibrate rules teaching at these numbers of turns (prior %g), '
+                             "which the nodes' turns parameter picks (default %s; none: the "
+                             'flag alone)' % (BANK_TURN_PRIOR,
+                                              ' '.join(map(str, SHIPPED_OTHER_TURNS))))
     parser.add_argument('--calibrate', metavar='WEIGHTS',
                         help="train nothing: calibrate this weights file's network for the "
                              'finder rule the flags name, and write it as a run would')
@@ -694,21 +705,42 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def finder_rules(args: argparse.Namespace, scene: SceneConfig) -> List[FinderRule]:
+    """Return the rules the command line names: ``--turns``' first, then ``--other-turns``'.
+
+    Raises ValueError (naming the field) for a rule that cannot be.
+    """
+    def prior(turns: int) -> float:
+        return SHIPPED_TURN_PRIOR if turns == 1 else BANK_TURN_PRIOR
+    first = args.turn_prior if args.turn_prior is not None else prior(args.turns)
+    turns = [args.turns] + [t for t in dict.fromkeys(args.other_turns) if t != args.turns]
+    return [FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio, t,
+                       first if index == 0 else prior(t)) for index, t in enumerate(turns)]
+
+
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
            scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool,
-           views: int, rule: FinderRule) -> None:
-    """Calibrate the threshold for the matching rule, then write weights, metrics, curves."""
+           views: int, rules: Sequence[FinderRule]) -> None:
+    """Calibrate a threshold for each matching rule, then write weights, metrics, curves.
+
+    The first rule is the file's own; the others are its ``other_rules``.
+    """
     model = result['model']
-    threshold, hand_threshold = 0.5, None
+    threshold, hand_threshold, other_rules = 0.5, None, []
     metrics = dict(result.get('metrics') or {
         'train': dataclasses.asdict(train_config), 'wall_s': result['wall_s'],
         'final': result['history'][-1] if result['history'] else {},
         **({'init': result['init']} if 'init' in result else {})})
+    rule = rules[0]
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
-        threshold = calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, rule),
-            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, rule))
+        thresholds = [calibrate_threshold(
+            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, each),
+            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, each))
+            for each in rules]
+        threshold = thresholds[0]
+        other_rules = [rule_record(views, each, value)
+                       for each, value in zip(rules[1:], thresholds[1:])]
         metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
             VALIDATION_SEED)
         hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views)
@@ -716,17 +748,19 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
         views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
-        save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold)
+        save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold,
+                     other_rules)
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
-        json.dump(dict(metrics, history=result['history'], threshold=threshold), stream, indent=1)
+        json.dump(dict(metrics, history=result['history'], threshold=threshold,
+                       other_rules=other_rules), stream, indent=1)
     if result['history']:
         plot_curves(result['history'], os.path.join(out_dir, 'curves.png'),
                     phase_boundaries(train_config, scene))
 
 
 def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: SceneGenerator,
-              views: int, rule: FinderRule) -> int:
-    """Write ``args.calibrate``'s network, calibrated for ``views`` and ``rule``, as a run would.
+              views: int, rules: Sequence[FinderRule]) -> int:
+    """Write ``args.calibrate``'s network, calibrated for ``views`` and ``rules``, as a run would.
 
     Its metrics (the training run's) are kept; the threshold and its calibration are new.
     """
@@ -735,10 +769,10 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: Sc
         raise ValueError('%s was trained at another scene scale than train draws' % args.calibrate)
     os.makedirs(args.out, exist_ok=True)
     sys.stderr.write('calibrating %s for %d views and %s into %s\n'
-                     % (args.calibrate, views, rule, args.out))
+                     % (args.calibrate, views, ', '.join(map(str, rules)), args.out))
     finish({'model': model, 'history': [], 'metrics': info['metrics'],
             'wall_s': info['metrics'].get('wall_s')}, model.config, train_config,
-           generator.config, generator, args.out, args.ship, views, rule)
+           generator.config, generator, args.out, args.ship, views, rules)
     return 0
 
 
@@ -822,8 +856,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     scene = SceneConfig()
     try:
-        rule = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio,
-                          args.turns, args.turn_prior)
+        rules = finder_rules(args, scene)
     except ValueError as error:
         sys.stderr.write('train: error: --%s\n' % str(error).replace('_', '-', 1))
         return 1
@@ -832,6 +865,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ValueError as error:
         sys.stderr.write('train: error: --finder-steps: %s\n' % error)
         return 1
+    # Before anything computes or logs: --calibrate and the log's device line honour it too.
+    torch.set_num_threads(train_config.threads)
     model_config = dataclasses.replace(
         SHIPPED_MODEL, width=SHIPPED_MODEL.width if args.width is None else args.width,
         beam_outside=(SHIPPED_MODEL.beam_outside if args.beam_outside is None
@@ -847,7 +882,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         if args.calibrate:
             if ranks.world_size > 1:
                 raise ValueError('--calibrate runs in one process, not under torchrun')
-            return calibrate(args, train_config, generator, views=args.views, rule=rule)
+            return calibrate(args, train_config, generator, views=args.views, rules=rules)
         init, init_record = None, None
         if args.init is not None:
             network, init_record = initial_network(args.init, scene)
@@ -867,7 +902,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 result['init'] = init_record
             if ranks.main:
                 finish(result, config, train_config, scene, generator, out_dir,
-                       args.ship and args.baselines is None, args.views, rule)
+                       args.ship and args.baselines is None, args.views, rules)
     except (AssetError, ValueError, OSError, WeightsError) as error:
         sys.stderr.write('train: error%s: %s\n' % (
             ' (rank %d)' % ranks.rank if ranks.world_size > 1 else '', error))

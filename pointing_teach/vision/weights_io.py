@@ -22,13 +22,16 @@ Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`
 the turns it teaches at; the threshold is calibrated for it and the views), ``hand_threshold``
 (the hand-presence score below which teach sees no pointing hand,
 :mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
-``metrics`` (training and evaluation figures) and ``state_dict``.
+``other_rules`` (the same network's rules for other numbers of turns, each a dict of ``views``,
+the rule's fields and its own ``threshold``; ``load_weights(..., turns=N)`` reads one in place
+of the first; absent from older files), ``metrics`` (training and evaluation figures) and
+``state_dict``.
 """
 
 import dataclasses
 import hashlib
 import os
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import torch
 from torch import nn
@@ -60,28 +63,47 @@ def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
     return SceneConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
 
 
+def rule_record(views: int, rule: FinderRule, threshold: float) -> Dict[str, Any]:
+    """Return the file's fields of one calibrated rule: views, the rule's fields, threshold."""
+    return {'views': int(views), **dataclasses.asdict(rule), 'threshold': float(threshold)}
+
+
 def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: float,
                  metrics: Dict[str, Any], views: int = 1, rule: FinderRule = FinderRule(),
-                 hand_threshold: Optional[float] = None) -> None:
-    """Write ``model`` with its configs, thresholds, matching rule and metrics.
+                 hand_threshold: Optional[float] = None,
+                 other_rules: Sequence[Dict[str, Any]] = ()) -> None:
+    """Write ``model`` with its configs, thresholds, matching rules and metrics.
 
     The threshold holds for the rule: ``views`` and ``rule`` (:mod:`.views`);
+    ``other_rules`` are :func:`rule_record` s for other numbers of turns;
     ``hand_threshold`` None leaves teach's hand test off.
     """
+    turns = [rule.turns] + [int(other['turns']) for other in other_rules]
+    if len(set(turns)) != len(turns):
+        raise ValueError('one rule per number of turns, not %s' % turns)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     hand = {} if hand_threshold is None else {'hand_threshold': float(hand_threshold)}
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
-                'scene': dataclasses.asdict(scene), 'threshold': float(threshold),
-                'views': int(views), **dataclasses.asdict(rule),
-                **hand, 'metrics': metrics,
+                'scene': dataclasses.asdict(scene), **rule_record(views, rule, threshold),
+                **hand, 'other_rules': [dict(other) for other in other_rules],
+                'metrics': metrics,
                 'state_dict': {k: v.detach().cpu() for k, v in model.state_dict().items()}},
                path)
 
 
+def calibrated_turns(info: Dict[str, Any]) -> List[int]:
+    """Return the numbers of turns a :func:`load_weights` file has a calibrated rule for."""
+    return sorted([int(info['turns'])] + [int(other['turns'])
+                                          for other in info.get('other_rules', [])])
+
+
 def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = None,
-                 precision: str = 'auto', device: Union[str, torch.device] = 'cpu'
-                 ) -> Tuple[nn.Module, Dict[str, Any]]:
+                 precision: str = 'auto', device: Union[str, torch.device] = 'cpu',
+                 turns: Optional[int] = None) -> Tuple[nn.Module, Dict[str, Any]]:
     """Return (model in eval mode, file dict without the state) from ``path`` (None = shipped).
+
+    The dict's threshold, views and rule are the file's first rule's, or with ``turns`` those
+    of its rule for that many turns (WeightsError where it has none).
 
     The tensors are read onto the CPU whatever device saved them, then the model moves to
     ``device`` (a :func:`.devices.resolve_device` name or a torch device). It infers in
@@ -129,6 +151,16 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     for name, value in dataclasses.asdict(FinderRule()).items():
         info.setdefault(name, value)
     info['sha256'] = file_sha256(path)
+    if turns is not None and turns != info['turns']:
+        chosen = [other for other in info.get('other_rules', []) if other['turns'] == turns]
+        if not chosen:
+            raise WeightsError(
+                '%s has no finder rule for %d turns (it has %s): calibrate one with train '
+                '--calibrate %s --turns %d, or use one it has'
+                % (path, turns, ', '.join(map(str, calibrated_turns(info))), path, turns))
+        first = rule_record(info['views'], finder_rule(info), info['threshold'])
+        info.update(chosen[0], other_rules=[first] + [
+            other for other in info['other_rules'] if other is not chosen[0]])
     return model, info
 
 
