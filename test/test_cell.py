@@ -20,6 +20,9 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
+import pytest
+
+from pointing_teach.nodes import cell
 from pointing_teach.nodes.cell import (build_cell, HARDWARE_NODES, package_config_dir,
                                        sim_state_overrides, with_package_parameters)
 from pointing_teach.vision.model import build_model, ModelConfig
@@ -48,6 +51,34 @@ def test_hardware_nodes_start_from_the_package_files_and_the_user_wins() -> None
             node.destroy_node()
     finally:
         context.try_shutdown()
+
+
+def test_the_realistic_world_gives_the_model_nodes_its_table_view_and_the_user_wins() -> None:
+    args = with_package_parameters(['cell', '--world', 'realistic', '--ros-args', '-p',
+                                    'finder:object_size_mm:=20.0'], False, 'realistic')
+    context = Context()
+    rclpy.init(args=args, context=context)
+    try:
+        nodes = {name: rclpy.create_node(
+            name, context=context, automatically_declare_parameters_from_overrides=True)
+            for name in ('sim_cell', 'localizer', 'finder')}
+        assert nodes['sim_cell'].get_parameter('world').value == 'realistic'
+        assert nodes['localizer'].get_parameter('object_size_mm').value == 32.5
+        assert list(nodes['localizer'].get_parameter('view_box_mm').value) == [
+            50.0, 400.0, -200.0, 200.0]
+        assert nodes['finder'].get_parameter('object_size_mm').value == 20.0  # the user's
+        for node in nodes.values():
+            node.destroy_node()
+    finally:
+        context.try_shutdown()
+    assert cell.world_arguments('ideal') == ['-p', 'sim_cell:world:="ideal"']
+
+
+def test_a_world_for_the_hardware_is_refused(capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        cell.main(['cell', '--hardware', '--world', 'realistic'])
+    assert exit_info.value.code == 2
+    assert 'not --hardware' in capsys.readouterr().err
 
 
 def test_the_localizer_and_finder_load_the_model_their_parameters_name(ros_context,

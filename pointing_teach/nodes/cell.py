@@ -17,21 +17,24 @@
 By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
 Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
 node and the ``dobot`` node talk to the real devices. The operator's web console comes along
-unless ``--no-console`` is given. Each node starts from the package's
-parameter file (config/<node>.yaml, as the launch file does: camera device 0, arm on
-/dev/ttyUSB0); ``--ros-args --params-file`` or ``-p node:name:=value`` given to ``cell`` come
-after them and win. Each node keeps its own name, so ``ros2 param set /finder object cup``
-works as with separate processes.
+unless ``--no-console`` is given; ``--world realistic`` simulates a tilted wide-angle
+webcam and gives the localizer and the finder the table view and the turns it needs. Each
+node starts from the package's parameter file (config/<node>.yaml, as the launch file does:
+camera device 0, arm on /dev/ttyUSB0); ``--ros-args --params-file`` or ``-p node:name:=value``
+given to ``cell`` come after them and win. Each node keeps its own name, so
+``ros2 param set /finder object cup`` works as with separate processes.
 
 The simulated cell keeps its calibration and objects apart from a real cell's, under
 ``$ROS_HOME/pointing_teach/sim``, so a simulation run never overwrites a real calibration.
 """
 
 import argparse
+import json
 import os
 import sys
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
+import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -46,23 +49,55 @@ from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.parameters import package_config_dir
 from pointing_teach.nodes.runtime import run_nodes
 from pointing_teach.nodes.sim_cell_node import SimCellNode
+from pointing_teach.sim.world import Realism
 
 
 SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 
 
-def with_package_parameters(args: List[str], hardware: bool) -> List[str]:
+# What the model nodes need to see each simulated world as the network was trained to.
+# The realistic world's objects are 25-40 mm long: the table view shows the middle of that range
+# at the model's trained size (the ideal world's 16.25 mm is the localizer's default). Its view
+# holds the sim's layout (x 215-285, y -100-100 mm) and the hands pointing into it, not the far
+# table a tilted camera also sees: over 450 pointings (seeds 0-2) the hands' boxes reached
+# x 69-384, y -178-169 mm, further towards the base, where the camera looks from afar. Its
+# objects lie at any yaw: they are taught at the shipped file's 12 turns.
+_REALISTIC_MODEL = {'object_size_mm': float(np.mean(Realism().object_size_mm)),
+                    'view_box_mm': [50.0, 400.0, -200.0, 200.0], 'turns': 12}
+WORLDS: Dict[str, Dict[str, Dict[str, Any]]] = {
+    'ideal': {'sim_cell': {'world': 'ideal'}},
+    'realistic': {'sim_cell': {'world': 'realistic'}, 'localizer': _REALISTIC_MODEL,
+                  'finder': _REALISTIC_MODEL},
+}
+
+
+def world_parameters(world: str) -> Dict[str, List[Parameter]]:
+    """Return the per-node parameters of the simulated ``world`` (a key of ``WORLDS``)."""
+    return {node: [Parameter(name, value=value) for name, value in values.items()]
+            for node, values in WORLDS[world].items()}
+
+
+def world_arguments(world: str) -> List[str]:
+    """Return the ``-p node:name:=value`` arguments that set the simulated ``world``."""
+    return [arg for node, values in WORLDS[world].items() for name, value in values.items()
+            for arg in ('-p', '%s:%s:=%s' % (node, name, json.dumps(value)))]
+
+
+def with_package_parameters(args: List[str], hardware: bool,
+                            world: Optional[str] = None) -> List[str]:
     """Return ``args`` with the package's parameter files of the cell's nodes put first.
 
-    rclpy applies parameter files and ``-p`` in order, so the user's own come later and win.
+    Then the simulated ``world``'s parameters, if one is named. rclpy applies parameter files
+    and ``-p`` in order, so the user's own come later and win.
     """
     folder = package_config_dir()
-    if folder is None:
-        return list(args)
-    files = [os.path.join(folder, name + '.yaml')
-             for name in (HARDWARE_NODES if hardware else SIM_NODES)]
+    files = [] if folder is None else [os.path.join(folder, name + '.yaml')
+                                       for name in (HARDWARE_NODES if hardware else SIM_NODES)]
     ros_args = [arg for path in files if os.path.isfile(path) for arg in ('--params-file', path)]
+    ros_args += world_arguments(world) if world else []
+    if not ros_args:
+        return list(args)
     return list(args[:1]) + ['--ros-args'] + ros_args + ['--'] + list(args[1:])
 
 
@@ -128,6 +163,13 @@ def main(args: Optional[List[str]] = None) -> int:
                         help='use the camera and the Magician instead of the simulated cell')
     parser.add_argument('--no-console', action='store_true',
                         help="do not start the operator's web console")
+    parser.add_argument('--world', choices=sorted(WORLDS),
+                        help="the simulated world, with the localizer's and the finder's "
+                             'table view and turns to match (default: as config/sim_cell.yaml '
+                             'says, ideal)')
     options = parser.parse_args(remove_ros_args(args)[1:])
+    if options.hardware and options.world:
+        parser.error('--world sets up the simulated cell, not --hardware')
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
-                     with_package_parameters(args, options.hardware), threads=8)
+                     with_package_parameters(args, options.hardware, options.world),
+                     threads=8)

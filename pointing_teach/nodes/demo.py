@@ -42,22 +42,14 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import Image
 
-from pointing_teach.nodes.cell import build_cell, sim_state_overrides
+from pointing_teach.nodes.cell import build_cell, sim_state_overrides, world_parameters, WORLDS
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
                                           StartupError)
 from pointing_teach.nodes.trigger_client import call_trigger, READY_TIMEOUT_S, ShutDown
-from pointing_teach.sim.world import Realism
 
 SERVICE_TIMEOUT_S = 120.0
-# The realistic world's objects are 25-40 mm long: the table view shows the middle of that range
-# at the model's trained size (the ideal world's 16.25 mm is the localizer's default).
-REALISTIC_OBJECT_SIZE_MM = float(np.mean(Realism().object_size_mm))
-# The view holds the sim's layout (x 215-285, y -100-100 mm) and the hands pointing into it, not
-# the far table a tilted camera also sees. Over 450 pointings (seeds 0-2) the hands' boxes reached
-# x 69-384, y -178-169 mm: further towards the base, where the camera looks from afar.
-REALISTIC_VIEW_BOX_MM = [50.0, 400.0, -200.0, 200.0]
 
 
 @dataclasses.dataclass
@@ -112,15 +104,14 @@ class Demo:
         self.track = track
         overrides = sim_state_overrides(os.path.join(output, 'state'))
         overrides['sim_cell'] = [
-            Parameter('seed', value=seed), Parameter('world', value=world),
+            Parameter('seed', value=seed),
             Parameter('emulator_time_scale', value=time_scale),
             Parameter('emulator_link', value=os.path.join(output, 'state', 'sim_magician'))]
         model = [Parameter('weights', value=weights)] if weights else []
-        if world == 'realistic':
-            model += [Parameter('object_size_mm', value=REALISTIC_OBJECT_SIZE_MM),
-                      Parameter('view_box_mm', value=REALISTIC_VIEW_BOX_MM)]
         for name in ('localizer', 'finder'):
             overrides[name] = overrides[name] + model
+        for name, parameters in world_parameters(world).items():
+            overrides[name] = overrides[name] + parameters
         self.nodes = build_cell(overrides=overrides)
         self.sim = self.nodes[0]
         # The nodes that work on "the latest image": localizer, finder, calibration.
@@ -354,7 +345,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='folder for the overlays and the cell state (default demo_output)')
     parser.add_argument('--weights', help='model weights file (default: the shipped weights)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated world')
-    parser.add_argument('--world', choices=('ideal', 'realistic'), default='ideal',
+    parser.add_argument('--world', choices=sorted(WORLDS), default='ideal',
                         help="the simulated world (sim_cell's world parameter, default ideal)")
     parser.add_argument('--track', action='store_true',
                         help='turn finder.track on while the arm picks; report its rate in Hz')
