@@ -14,12 +14,14 @@
 
 """The tracker follows a moving object through a tilted, distorted camera (the shipped model)."""
 
+import dataclasses
+import math
 import time
 
 import numpy as np
 import pytest
 
-from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene
+from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene, TrackRun
 from pointing_teach.table_view import RawView
 from pointing_teach.tracking import Tracker
 from pointing_teach.vision.inference import FindResult, PointingModel
@@ -128,7 +130,21 @@ def test_benchmark_track_prints_rate_latency_and_losses(capsys):
     assert main(['track', '--camera', 'ideal', '--frames', '12', '--precision', 'float32']) == 0
     out = capsys.readouterr().out
     assert 'ideal camera 640x480 at 30 fps' in out and 'float32' in out and 'cpu ' in out
-    assert 'sustained' in out and 'latency ms: median' in out and 'lost ' in out
+    assert 'sustained' in out and 'after the first find (frame ' in out
+    assert 'latency ms: median' in out and 'lost ' in out
+
+
+def test_the_rate_after_acquisition_counts_from_the_first_frame_found():
+    inf = float('inf')
+    # Frames 0 and 4 (the first whole-view search dropped 1-3), then every frame to 9.
+    run = TrackRun(indices=[0, 4, 5, 6, 7, 8, 9], latency_ms=[0.0] * 7, work_ms=[0.0] * 7,
+                   errors_px=[inf, 1.0, 1.0, inf, 1.0, 1.0, 1.0],
+                   done_s=[0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4], not_found=2, whole_view=2,
+                   duration_s=0.4, offered=10)
+    assert run.rate_after_acquisition() == (pytest.approx(5 / 0.25), 4)
+    never = dataclasses.replace(run, errors_px=[inf] * 7)
+    rate, first = never.rate_after_acquisition()
+    assert math.isnan(rate) and first == -1
 
 
 def test_a_model_with_fewer_views_shares_the_network_and_finds_with_a_cut_feature(model,

@@ -146,23 +146,40 @@ class MovingScene:
 
 @dataclasses.dataclass
 class TrackRun:
-    """What a paced run gave: per tracked frame its index, latency, work time and error."""
+    """What a paced run gave: per tracked frame its index, latency, work time, error, end time.
+
+    ``done_s`` counts from the run's start.
+    """
 
     indices: List[int]
     latency_ms: List[float]
     work_ms: List[float]
     errors_px: List[float]
+    done_s: List[float]
     not_found: int
     whole_view: int
     duration_s: float
     offered: int
+
+    def rate_after_acquisition(self) -> Tuple[float, int]:
+        """Return (Hz, index of the first frame found): the rate once the track has begun.
+
+        The first whole-view search, before anything is tracked, drops the frames that arrive
+        during it; after it a tracker that keeps up tracks every frame. (nan, -1) if none found.
+        """
+        found = [i for i, error in enumerate(self.errors_px) if math.isfinite(error)]
+        if not found or self.duration_s <= self.done_s[found[0]]:
+            return math.nan, -1
+        first = found[0]
+        return ((len(self.indices) - 1 - first) / (self.duration_s - self.done_s[first]),
+                self.indices[first])
 
 
 def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
               feature: np.ndarray, threshold: float) -> TrackRun:
     """Offer ``frames`` at the scene's rate in real time; track the newest one when free."""
     period = 1.0 / scene.fps
-    run = TrackRun([], [], [], [], 0, 0, 0.0, len(frames))
+    run = TrackRun([], [], [], [], [], 0, 0, 0.0, len(frames))
     start = time.perf_counter()
     index = 0
     while index < len(frames):
@@ -175,6 +192,7 @@ def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
         run.indices.append(index)
         run.latency_ms.append(1000.0 * (done - arrival))
         run.work_ms.append(1000.0 * (done - max(arrival, now)))
+        run.done_s.append(done - start)
         run.whole_view += step.whole_view
         if step.found:
             run.errors_px.append(float(np.hypot(*(np.array(step.pixel) - scene.truth(index)))))
@@ -246,9 +264,11 @@ def run(args: argparse.Namespace) -> int:
           'every %g s' % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12],
                           model.precision, tracker.window_px, tracker.window_views,
                           model.views, tracker.full_search_s))
-    print('sustained %.1f Hz (%d of %d frames tracked, %d dropped), %d whole-view searches'
+    after_hz, first = result.rate_after_acquisition()
+    print('sustained %.1f Hz (%d of %d frames tracked, %d dropped), %d whole-view searches; '
+          '%.1f Hz after the first find (frame %d)'
           % (tracked / result.duration_s, tracked, result.offered, result.offered - tracked,
-             result.whole_view))
+             result.whole_view, after_hz, first))
     print('latency ms: median %.1f, p95 %.1f; work per frame ms: median %.1f, p95 %.1f'
           % (np.median(result.latency_ms), np.percentile(result.latency_ms, 95),
              np.median(result.work_ms), np.percentile(result.work_ms, 95)))
