@@ -19,11 +19,15 @@ traceback from the import itself, before any ``main`` could catch it. Every cons
 therefore points here (setup.py); this module imports only the standard library, finds the
 executable's own ``module:function`` by its name in the ``pointing_teach.executables``
 entry-point group, and turns a Ctrl-C before the node's own signal handling into exit status
-130, as a shell reports SIGINT.
+130, as a shell reports SIGINT. ``kill -USR1 <pid>`` makes any of them print every thread's
+Python stack to stderr and go on: what a node that stopped answering is waiting for (py-spy
+cannot read every Python build).
 """
 
+import faulthandler
 import importlib.metadata
 import os
+import signal
 import sys
 from typing import Optional
 
@@ -34,6 +38,7 @@ INTERRUPTED = 130
 def main(name: Optional[str] = None) -> int:
     """Run the executable ``name`` (default: the name this process was started by)."""
     name = name or os.path.basename(sys.argv[0])
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         (entry,) = importlib.metadata.entry_points(group=GROUP, name=name) or [None]
         if entry is None:
