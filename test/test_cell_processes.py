@@ -125,6 +125,10 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, spin
     assert taught.success and taught.message.startswith('object-1: taught at pixel')
 
     assert service('sim/shuffle').success
+    # The processes start at their own pace (the model nodes load the model first), and find's
+    # object_pixel reaches only the subscribers that have met the finder by then.
+    assert spin_until(lambda: user.count_publishers('object_pixel') and user.count_publishers(
+        'object_position'), 60.0), 'the finder or the calibration node never met this test'
     fresh_frames()
     found = service('find_object')
     assert found.success and found.message.startswith('object-1: found at pixel'), found.message
