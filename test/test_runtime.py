@@ -29,7 +29,8 @@ from rclpy.executors import MultiThreadedExecutor
 from std_msgs.msg import String
 
 from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
-                                          FASTDDS_PROFILE, shutdown_executor)
+                                          FASTDDS_PROFILE, shutdown_executor,
+                                          spin_until_shutdown)
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -96,6 +97,40 @@ def test_shutdown_waits_for_a_running_callback_before_nodes_go(ros_context):
     assert shutdown_executor(executor, spinner, timeout_s=5.0)
     node.destroy_node()
     assert outcome[:1] == ['published'] and not spinner.is_alive()
+
+
+def test_a_subscription_destroyed_while_the_executor_builds_its_wait_set_ends_no_spin(
+        ros_context):
+    # What LatestImage does when its publishers' QoS changes, here every millisecond: Jazzy's
+    # executor raised InvalidHandle from a destroyed subscription's QoS event handler after a
+    # few of these (ros2/rclpy#1284), which ended the spin.
+    node = rclpy.create_node('resubscribing', context=ros_context)
+    publisher = node.create_publisher(String, 'churn', 10)
+    made = []
+
+    def resubscribe() -> None:
+        made.append(node.create_subscription(String, 'churn', lambda msg: None, 10))
+        if len(made) > 1:
+            node.destroy_subscription(made[-2])
+    node.create_timer(0.001, resubscribe)
+    node.create_timer(0.001, lambda: publisher.publish(String(data='x')))
+    executor = MultiThreadedExecutor(num_threads=4, context=ros_context)
+    executor.add_node(node)
+    failures = []
+
+    def spin() -> None:
+        try:
+            spin_until_shutdown(executor)
+        except Exception as error:
+            failures.append(error)
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    deadline = time.monotonic() + 3.0
+    while time.monotonic() < deadline and not failures:
+        time.sleep(0.05)
+    assert not failures and spinner.is_alive() and len(made) > 20
+    assert shutdown_executor(executor, spinner, timeout_s=5.0)
+    node.destroy_node()
 
 
 @pytest.mark.filterwarnings('ignore:MultiThreadedExecutor is used with a single thread')

@@ -21,6 +21,7 @@ import time
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
 from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -198,14 +199,27 @@ def spin_until_shutdown(executor: Executor) -> None:
     spin loop is doing: between two waits it raises ExternalShutdownException, but while it
     builds its wait set Jazzy raises RCLError ("the given context is not valid"), which is the
     same shutdown and no failure (1 in 15 SIGTERMs to a 30 fps camera met it).
+
+    Jazzy's executor also raises InvalidHandle while it builds its wait set when a
+    subscription is destroyed on another thread between its collecting the subscription's QoS
+    event handlers and adding them (ros2/rclpy#1284): a node that re-subscribes for its
+    publishers' QoS (``LatestImage``) on a multithreaded executor met it, and the exception
+    ended the spin, and the node, with a traceback. The next wait set leaves the destroyed
+    entity out, so the spin goes on.
     """
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-    except rclpy_implementation.RCLError:
-        if executor.context.ok():
-            raise
+    while True:
+        try:
+            executor.spin()
+            return
+        except ExternalShutdownException:
+            return
+        except InvalidHandle:
+            if not executor.context.ok():
+                return
+        except rclpy_implementation.RCLError:
+            if executor.context.ok():
+                raise
+            return
 
 
 def print_usage(usage: NodeUsage) -> int:
