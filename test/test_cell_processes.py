@@ -136,7 +136,9 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, spin
     # made of this find's pixel (same header), sent to the dobot node as to this test.
     assert spin_until(lambda: pixels and any(
         position.header.stamp == pixels[-1].header.stamp for position in positions), 30.0), (
-        'the found pixel never became an object_position')
+        'the found pixel never became an object_position: object_pixel stamps %s, '
+        'object_position stamps %s' % ([str(p.header.stamp) for p in pixels],
+                                       [str(p.header.stamp) for p in positions]))
     picked = service('pick', timeout=120.0)
     assert picked.success, picked.message
 
