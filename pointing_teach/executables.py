@@ -38,7 +38,11 @@ INTERRUPTED = 130
 def main(name: Optional[str] = None) -> int:
     """Run the executable ``name`` (default: the name this process was started by)."""
     name = name or os.path.basename(sys.argv[0])
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    try:
+        # The process's own stderr, whatever sys.stderr has been replaced by.
+        faulthandler.register(signal.SIGUSR1, file=sys.__stderr__, all_threads=True)
+    except (AttributeError, OSError, ValueError):  # no stderr with a file descriptor
+        pass
     try:
         (entry,) = importlib.metadata.entry_points(group=GROUP, name=name) or [None]
         if entry is None:
