@@ -21,14 +21,10 @@ test checks that a round runs every step over ROS and reports what really happen
 import json
 import math
 import os
-import pathlib
 import signal
-import subprocess
-import sys
-import threading
-import time
 
 import rclpy
+from running import Running
 
 from pointing_teach.nodes import demo
 from pointing_teach.robot.calibration import BoardSpec, CalibrationError, find_board_corners
@@ -113,26 +109,12 @@ def test_short_names_drop_the_code_points():
 
 def test_sigterm_mid_round_stops_the_demo_at_once_without_a_traceback(tmp_path):
     env = dict(os.environ, ROS_HOME=str(tmp_path / 'ros_home'))
-    script = pathlib.Path(sys.executable).with_name('demo')
-    process = subprocess.Popen(
-        [str(script), '--rounds', '5', '--time-scale', '0.2', '--output', str(tmp_path / 'out')],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)
-    reader.start()
-    try:
-        deadline = time.monotonic() + 120.0
+    with Running('demo', ['--rounds', '5', '--time-scale', '0.2', '--output',
+                          str(tmp_path / 'out')], env) as demo_process:
         # The first round's teach has been logged: the cell is mid-round.
-        while not any('taught at pixel' in line for line in lines):
-            assert process.poll() is None and time.monotonic() < deadline, ''.join(lines)
-            time.sleep(0.05)
-        process.send_signal(signal.SIGTERM)
+        demo_process.wait_for('taught at pixel')
+        demo_process.process.send_signal(signal.SIGTERM)
         # Before, every call that followed waited for its own time-out (60 s each).
-        assert process.wait(timeout=15.0) == 130, ''.join(lines)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=10)
-    reader.join(timeout=5.0)
-    output = ''.join(lines)
+        assert demo_process.process.wait(timeout=15.0) == 130, demo_process.output
+    output = demo_process.output
     assert 'demo: interrupted while' in output and 'Traceback' not in output

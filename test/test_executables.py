@@ -19,8 +19,9 @@ import pathlib
 import signal
 import subprocess
 import sys
-import threading
 import time
+
+from running import Running
 
 from pointing_teach import executables
 
@@ -53,27 +54,12 @@ def test_ctrl_c_while_the_finder_imports_torch_exits_130_quietly(tmp_path):
 
 def test_sigusr1_prints_every_threads_stack_and_the_node_goes_on(tmp_path):
     env = dict(os.environ, ROS_HOME=str(tmp_path))
-    script = pathlib.Path(sys.executable).with_name('camera')
-    process = subprocess.Popen([str(script), '--ros-args', '-p', 'source:=synthetic'], env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines = []
-    reader = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)
-    reader.start()
-    try:
-        deadline = time.monotonic() + 60.0
-        while not any('publishing' in line for line in lines):
-            assert process.poll() is None and time.monotonic() < deadline, ''.join(lines)
-            time.sleep(0.05)
-        process.send_signal(signal.SIGUSR1)
-        while not any('Current thread' in line for line in lines):
-            assert process.poll() is None and time.monotonic() < deadline, ''.join(lines)
-            time.sleep(0.05)
-        process.send_signal(signal.SIGINT)
-        assert process.wait(timeout=20) == 0, ''.join(lines)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait(timeout=10)
-    reader.join(timeout=5.0)
-    output = ''.join(lines)
-    assert 'spin' in output and 'Traceback' not in output
+    with Running('camera', ['--ros-args', '-p', 'source:=synthetic'], env) as camera:
+        camera.wait_for('publishing synthetic', timeout=60.0)
+        camera.process.send_signal(signal.SIGUSR1)
+        camera.wait_for('Current thread', timeout=30.0)
+        camera.process.send_signal(signal.SIGINT)
+        assert camera.process.wait(timeout=20) == 0, camera.output
+    # Every thread's stack, the main one's from the entry point down.
+    assert 'pointing_teach/executables.py' in camera.output
+    assert 'Traceback' not in camera.output
