@@ -67,6 +67,7 @@ def test_the_realistic_world_gives_the_model_nodes_its_table_view_and_the_user_w
         assert list(nodes['localizer'].get_parameter('view_box_mm').value) == [
             50.0, 400.0, -200.0, 200.0]
         assert nodes['finder'].get_parameter('object_size_mm').value == 20.0  # the user's
+        assert nodes['finder'].get_parameter('turns').value == 12  # objects at any yaw
         for node in nodes.values():
             node.destroy_node()
     finally:
