@@ -101,18 +101,11 @@ def test_shutdown_waits_for_a_running_callback_before_nodes_go(ros_context):
 
 def test_a_subscription_destroyed_while_the_executor_builds_its_wait_set_ends_no_spin(
         ros_context):
-    # What LatestImage does when its publishers' QoS changes, here every millisecond: Jazzy's
-    # executor raised InvalidHandle from a destroyed subscription's QoS event handler after a
-    # few of these (ros2/rclpy#1284), which ended the spin.
+    # What LatestImage does when its publishers' QoS changes, here as fast as a thread can:
+    # Jazzy's executor raised InvalidHandle from a destroyed subscription's QoS event handler
+    # (ros2/rclpy#1284), which ended the spin, within 35-80 of these in scratch runs.
     node = rclpy.create_node('resubscribing', context=ros_context)
     publisher = node.create_publisher(String, 'churn', 10)
-    made = []
-
-    def resubscribe() -> None:
-        made.append(node.create_subscription(String, 'churn', lambda msg: None, 10))
-        if len(made) > 1:
-            node.destroy_subscription(made[-2])
-    node.create_timer(0.001, resubscribe)
     node.create_timer(0.001, lambda: publisher.publish(String(data='x')))
     executor = MultiThreadedExecutor(num_threads=4, context=ros_context)
     executor.add_node(node)
@@ -125,10 +118,13 @@ def test_a_subscription_destroyed_while_the_executor_builds_its_wait_set_ends_no
             failures.append(error)
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
-    deadline = time.monotonic() + 3.0
-    while time.monotonic() < deadline and not failures:
-        time.sleep(0.05)
-    assert not failures and spinner.is_alive() and len(made) > 20
+    made, deadline = 0, time.monotonic() + 30.0
+    while made < 150 and not failures and time.monotonic() < deadline:
+        subscription = node.create_subscription(String, 'churn', lambda msg: None, 10)
+        time.sleep(0.001)
+        node.destroy_subscription(subscription)
+        made += 1
+    assert not failures and spinner.is_alive() and made == 150
     assert shutdown_executor(executor, spinner, timeout_s=5.0)
     node.destroy_node()
 
