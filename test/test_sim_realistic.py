@@ -154,6 +154,27 @@ def test_the_hand_points_at_the_target_through_the_lens(sprites):
         world.shuffle()
 
 
+def test_the_hand_keeps_its_size_in_mm_beside_the_objects_near_and_far(sprites):
+    # A hand is as large on the table beside an object as in the training scenes, wherever the
+    # object lies, though the camera's scale grows 1.6 times from the far objects to the near:
+    # its fingertip lies as far from the target in mm on both sides (a hand of a fixed size in
+    # pixels lay 1.3 times as far on the far side).
+    world = realistic(sprites, seed=7, layout=TableLayout(x_range_mm=(120.0, 380.0)))
+    lens = CAMERA.calibration()
+    far, near = [], []
+    for _ in range(60):
+        name = world.point_at()
+        tip_mm = apply_homography(CAMERA.pixel_to_robot_matrix(),
+                                  lens.undistort_pixels([world.hand.fingertip_px]))[0]
+        target_mm = np.array(world.position_mm(name))
+        (far if target_mm[0] < 250 else near).append(np.linalg.norm(tip_mm - target_mm))
+        world.shuffle()
+    assert len(far) > 20 and len(near) > 20
+    assert np.mean(far) / np.mean(near) == pytest.approx(1.0, abs=0.1)
+    # On average 44 px (of 24-64) at the training scale, where objects of 32.5 mm are 26 px.
+    assert np.mean(far + near) == pytest.approx(44 * 32.5 / 26, rel=0.2)
+
+
 def test_move_board_holds_the_whole_board_in_view_flat_and_tilted(sprites):
     world = realistic(sprites, seed=1)
     index, first = world.move_board()

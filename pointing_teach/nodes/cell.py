@@ -34,7 +34,6 @@ import os
 import sys
 from typing import Any, Dict, List, Optional
 
-import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -49,22 +48,18 @@ from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.parameters import package_config_dir
 from pointing_teach.nodes.runtime import run_nodes
 from pointing_teach.nodes.sim_cell_node import SimCellNode
-from pointing_teach.sim.world import Realism
+from pointing_teach.sim.world import REALISTIC_MODEL_VIEW
 
 
 SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 
 
-# What the model nodes need to see each simulated world as the network was trained to.
-# The realistic world's objects are 25-40 mm long: the table view shows the middle of that range
-# at the model's trained size (the ideal world's 16.25 mm is the localizer's default). Its view
-# holds the sim's layout (x 215-285, y -100-100 mm) and the hands pointing into it, not the far
-# table a tilted camera also sees: over 450 pointings (seeds 0-2) the hands' boxes reached
-# x 69-384, y -178-169 mm, further towards the base, where the camera looks from afar. Its
-# objects lie at any yaw: they are taught at the shipped file's 12 turns.
-_REALISTIC_MODEL = {'object_size_mm': float(np.mean(Realism().object_size_mm)),
-                    'view_box_mm': [50.0, 400.0, -200.0, 200.0], 'turns': 12}
+# What the model nodes need to see each simulated world as the network was trained to
+# (sim.world.REALISTIC_MODEL_VIEW says why).
+_REALISTIC_MODEL = {'object_size_mm': REALISTIC_MODEL_VIEW.object_size_mm,
+                    'view_box_mm': list(REALISTIC_MODEL_VIEW.box_mm),
+                    'turns': REALISTIC_MODEL_VIEW.turns}
 WORLDS: Dict[str, Dict[str, Dict[str, Any]]] = {
     'ideal': {'sim_cell': {'world': 'ideal'}},
     'realistic': {'sim_cell': {'world': 'realistic'}, 'localizer': _REALISTIC_MODEL,

@@ -112,6 +112,29 @@ class TableLayout:
 
 
 @dataclasses.dataclass(frozen=True)
+class ModelView:
+    """How the localizer and the finder must see a world: their parameters of the same names.
+
+    ``object_size_mm`` is shown at the model's trained size; ``box_mm`` (robot x_min, x_max,
+    y_min, y_max) is the table the view keeps to; ``turns`` the number the objects are taught at.
+    """
+
+    object_size_mm: float
+    box_mm: Tuple[float, float, float, float]
+    turns: int
+
+
+# The realistic world's objects are 25-40 mm long: the view shows the middle of that range at
+# the model's trained size (the ideal world's 16.25 mm is the nodes' default). Its box holds the
+# layout (x 215-285, y -100-100 mm) and the hands pointing into it, not the far table a tilted
+# camera also sees: over 450 pointings (seeds 0-2) the hands' boxes reached x 69-384,
+# y -178-169 mm, further towards the base, where the camera looks from afar. Its objects lie at
+# any yaw: they are taught at the shipped weights file's 12 turns.
+REALISTIC_MODEL_VIEW = ModelView(float(np.mean(Realism().object_size_mm)),
+                                 (50.0, 400.0, -200.0, 200.0), 12)
+
+
+@dataclasses.dataclass(frozen=True)
 class TableObject:
     """Ground truth of one object: name, centre in robot mm, size (longer side) in mm.
 
@@ -202,7 +225,7 @@ class SimWorld:
         self._robot_to_pixel = camera.robot_to_pixel_matrix()
         self._lens: Optional[Lens] = None
         self._pad = (0, 0)
-        self._hand_scale = 1.0
+        self._hand_scale = 1.0  # of the hand shown, against the training scenes' hands
         if realism is not None:
             self._lens = Lens(camera.calibration())
             self._pad = self._lens.pad
@@ -210,20 +233,11 @@ class SimWorld:
                                   realism.jpeg_quality)
             self._falloff = self._sensor.falloff(camera.size)
             self._noise = NoiseBank(self._noise_rng, (camera.size[1], camera.size[0], 3))
-            # The hand keeps the size it has beside a typical object in the training scenes.
-            centre = np.mean([layout.x_range_mm, layout.y_range_mm], axis=1)
-            self._hand_scale = (float(np.mean(realism.object_size_mm))
-                                * camera.scale_at(*centre) / float(np.mean(scene.object_size_px)))
         self.light = Light()
         self._draw_light()
-        hand_scene = dataclasses.replace(scene, image_size=camera.size)
-        if self._hand_scale != 1.0:
-            hand_scene = dataclasses.replace(
-                hand_scene, hand_size_px=tuple(int(round(v * self._hand_scale))
-                                               for v in scene.hand_size_px),
-                hand_distance_px=tuple(v * self._hand_scale for v in scene.hand_distance_px))
         # The vision package's generator places hands exactly as in its training scenes.
-        self._generator = scenes.SceneGenerator(self._pool, hands, hand_scene)
+        self._generator = scenes.SceneGenerator(self._pool, hands,
+                                                dataclasses.replace(scene, image_size=camera.size))
         canvas = (camera.size[0] + 2 * self._pad[0], camera.size[1] + 2 * self._pad[1])
         self._table = scenes.backdrop(np.random.default_rng([seed, 2]), canvas)
         self._lock = threading.RLock()
@@ -391,8 +405,9 @@ class SimWorld:
         target_box = self._box_px(target.sprite, target.xy, target.size_mm, target.yaw_deg)
         others = [o for o in self._on_table() if o is not target]
         boxes = [self._box_px(o.sprite, o.xy, o.size_mm, o.yaw_deg) for o in others]
+        scale = self._hand_scale_at(target.xy)
         for _ in range(self.layout.attempts):
-            placed = self._generator.place_hand(rng, target_box)
+            placed = self._generator.place_hand(rng, target_box, scale)
             if placed is None:
                 continue
             rgba, centre, box, tip, angle = placed
@@ -401,6 +416,7 @@ class SimWorld:
                     outside_beam(self._pixel(o.xy)) for o in others):
                 self._hand_rgba = rgba
                 self._hand_centre = centre
+                self._hand_scale = scale
                 self._shadow_rgba = self._shadow(rgba) if self.realism is not None else None
                 self._hand = self._hand_state(HandState(
                     target.sprite.name, centre, (float(tip[0]), float(tip[1])), angle,
@@ -408,6 +424,18 @@ class SimWorld:
                 self._target = target.sprite.name
                 return True
         return False
+
+    def _hand_scale_at(self, xy: np.ndarray) -> float:
+        """Return the hand's scale for a target at ``xy``: 1 in the ideal world.
+
+        In the realistic world a hand is as large beside an object as in the training scenes,
+        wherever on the table: it shrinks with the camera's scale there, as the objects do.
+        """
+        if self.realism is None:
+            return 1.0
+        return (float(np.mean(self.realism.object_size_mm))
+                * self.camera.scale_at(float(xy[0]), float(xy[1]))
+                / float(np.mean(self.scene.object_size_px)))
 
     def _hand_state(self, ideal: HandState) -> HandState:
         """Return the hand as the frame shows it: through the lens in the realistic world."""

@@ -349,21 +349,24 @@ class SceneGenerator:
                 return box
         return None
 
-    def place_hand(self, rng: np.random.Generator, target_box: Box) -> Optional[Tuple]:
+    def place_hand(self, rng: np.random.Generator, target_box: Box,
+                   scale: float = 1.0) -> Optional[Tuple]:
         """Return (rgba, centre, box, fingertip, angle) of a hand pointing at the target, or None.
 
         The fingertip lies ``hand_distance_px`` from the target centre, back along the pointing
-        direction; the whole hand stays inside the image and clear of the target.
+        direction; the whole hand stays inside the image and clear of the target. ``scale``
+        multiplies the hand's size and distance (where the image's scale is not the config's).
         """
         c = self.config
         w, h = c.image_size
         hand = self.hands[int(rng.integers(len(self.hands)))]
-        size = int(rng.integers(c.hand_size_px[0], c.hand_size_px[1] + 1))
+        size = max(1, int(round(int(rng.integers(c.hand_size_px[0], c.hand_size_px[1] + 1))
+                                * scale)))
         look = self.draw_look(rng, hand=True)
         target = np.array(box_centre(target_box))
         for _ in range(c.attempts):
             angle = float(rng.uniform(-180, 180))
-            tip_xy = target - unit(angle) * rng.uniform(*c.hand_distance_px)
+            tip_xy = target - unit(angle) * rng.uniform(*c.hand_distance_px) * scale
             if not (0 <= tip_xy[0] <= w and 0 <= tip_xy[1] <= h):
                 continue  # cheap rejection before rotating the sprite
             rgba, tip = rotated_hand_with_tip(hand, angle, size)
