@@ -36,6 +36,7 @@ import dataclasses
 import datetime
 import hashlib
 import json
+import math
 import os
 import pathlib
 import re
@@ -170,7 +171,9 @@ class TaughtObject:
     ``feature`` is the 1-D float32 feature vector; ``weights_sha256`` the fingerprint of the
     weights that computed it; ``exemplar`` the exemplar crop, (H, W, 3) uint8 RGB (or (H, W)
     grey); ``pixel`` the object's (x, y) in pixels of the
-    exemplar image; ``taught_at`` ISO 8601 UTC; ``confidence`` the localizer's, when known.
+    exemplar image; ``taught_at`` ISO 8601 UTC; ``confidence`` the localizer's, when known;
+    ``light`` the teach frame's median R, G, B (:func:`pointing_teach.relight.frame_light`),
+    when known.
     """
 
     id: str
@@ -181,6 +184,7 @@ class TaughtObject:
     pixel: Tuple[float, float]
     taught_at: str
     confidence: Optional[float] = None
+    light: Optional[Tuple[float, float, float]] = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -263,13 +267,16 @@ class ObjectLibrary:
 
     def save(self, feature: np.ndarray, weights_sha256: str, exemplar: np.ndarray,
              pixel: Tuple[float, float], object_id: str = '', label: str = '',
-             confidence: Optional[float] = None) -> TaughtObject:
+             confidence: Optional[float] = None,
+             light: Optional[Tuple[float, float, float]] = None) -> TaughtObject:
         """Store a taught object and return it; an existing record of the same id is replaced.
 
         ``object_id`` empty means a new automatic id ``object-N``. ``label`` defaults to the id.
         ``exemplar`` is (H, W, 3) RGB or (H, W) grey uint8. Raises ValueError for a bad id or
         bad data.
         """
+        if light is not None and not _is_light(light):
+            raise ValueError('light must be three finite channel levels, got %r' % (light,))
         vector = np.asarray(feature)
         if vector.ndim != 1 or vector.size == 0 or not np.all(np.isfinite(vector)):
             raise ValueError('the feature vector must be a non-empty 1-D array of finite numbers, '
@@ -293,6 +300,7 @@ class ObjectLibrary:
             'label': label or object_id, 'taught_at': _utc_now(),
             'weights_sha256': weights_sha256, 'pixel': [float(pixel[0]), float(pixel[1])],
             'confidence': None if confidence is None else float(confidence),
+            'light': None if light is None else [float(value) for value in light],
             'feature_dim': int(vector.size), 'feature_dtype': '<f4',
             'feature': base64.b64encode(vector.tobytes()).decode('ascii'),
         }
@@ -306,7 +314,7 @@ class ObjectLibrary:
                 record.update(id=new_id, label=label or new_id)
         return TaughtObject(record['id'], record['label'], vector.astype(np.float32),
                             weights_sha256, image.copy(), (record['pixel'][0], record['pixel'][1]),
-                            record['taught_at'], record['confidence'])
+                            record['taught_at'], record['confidence'], _light(record))
 
     def _write(self, record: dict, png: bytes, exclusive: bool) -> None:
         """Write the exemplar, then the JSON that names it (the commit point), then tidy up.
@@ -427,7 +435,7 @@ class ObjectLibrary:
         feature = np.frombuffer(base64.b64decode(record['feature']), dtype='<f4')
         return TaughtObject(record['id'], record['label'], feature.astype(np.float32),
                             record['weights_sha256'], exemplar, tuple(record['pixel']),
-                            record['taught_at'], record.get('confidence'))
+                            record['taught_at'], record.get('confidence'), _light(record))
 
     def load_most_recent(self, expected_weights_sha256: Optional[str] = None,
                          feature_dim: Optional[int] = None) -> TaughtObject:
@@ -525,4 +533,20 @@ def _record_problem(record: object, stem: str) -> Optional[str]:
     confidence = record.get('confidence')
     if confidence is not None and not isinstance(confidence, (int, float)):
         return 'confidence must be a number or null'
+    light = record.get('light')
+    if light is not None and not _is_light(light):
+        return 'light must be [r, g, b] or null'
     return None
+
+
+def _is_light(light) -> bool:
+    """Whether ``light`` is three finite numbers (bool is not a number here)."""
+    return (isinstance(light, (list, tuple)) and len(light) == 3
+            and all(isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value) for value in light))
+
+
+def _light(record: dict) -> Optional[Tuple[float, float, float]]:
+    """Return a checked record's light; records written before it was kept have none."""
+    light = record.get('light')
+    return None if light is None else tuple(float(value) for value in light)

@@ -49,12 +49,13 @@ def save(lib: ObjectLibrary, seed: int, object_id: str = '', weights: str = WEIG
 def test_round_trip_is_exact(tmp_path):
     lib = ObjectLibrary(tmp_path)
     saved = lib.save(feature(1), WEIGHTS_A, exemplar(1), (12.5, 30.25), object_id='red_cup',
-                     label='red cup', confidence=0.75)
+                     label='red cup', confidence=0.75, light=(120.5, 99.0, 80.25))
     loaded = lib.load('red_cup', WEIGHTS_A)
     assert loaded.id == 'red_cup' and loaded.label == 'red cup'
     assert loaded.feature.dtype == np.float32 and np.array_equal(loaded.feature, feature(1))
     assert np.array_equal(loaded.exemplar, exemplar(1))
     assert loaded.pixel == (12.5, 30.25) and loaded.confidence == 0.75
+    assert loaded.light == saved.light == (120.5, 99.0, 80.25)
     assert loaded.weights_sha256 == WEIGHTS_A and loaded.taught_at == saved.taught_at
     # Human-readable metadata, no pickle, and a PNG that views in the right colours.
     record = json.loads((tmp_path / 'red_cup.json').read_text())
@@ -91,6 +92,18 @@ def test_resaving_an_id_replaces_it_and_its_exemplar(tmp_path):
     assert np.array_equal(lib.load('cup').exemplar, exemplar(2))
     assert len(list(tmp_path.glob('cup.*.png'))) == 1
     assert lib.ids() == ['cup']
+
+
+def test_records_without_a_light_still_load(tmp_path):
+    lib = ObjectLibrary(tmp_path)
+    save(lib, 1, 'cup')
+    assert lib.load('cup').light is None
+    record = json.loads((tmp_path / 'cup.json').read_text())
+    del record['light']  # as records written before the light was kept
+    (tmp_path / 'cup.json').write_text(json.dumps(record))
+    assert lib.load('cup').light is None
+    with pytest.raises(ValueError, match='light must be three finite channel levels'):
+        lib.save(feature(1), WEIGHTS_A, exemplar(1), (1, 2), light=(1.0, float('nan'), 2.0))
 
 
 def test_most_recent(tmp_path):
@@ -296,6 +309,8 @@ def test_a_feature_of_another_length_is_refused_by_name(tmp_path):
     ({'feature': 'AADAfw=='}, 'not finite'),  # one float32 NaN
     ({'feature_dim': True}, 'expected feature_dim True'),
     ({'confidence': 'high'}, 'confidence must be a number'),
+    ({'light': [1.0, 2.0]}, r'light must be \[r, g, b\] or null'),
+    ({'light': [1.0, 2.0, True]}, r'light must be \[r, g, b\] or null'),
 ])
 def test_record_fields_are_checked_by_name(tmp_path, changes, problem):
     lib = ObjectLibrary(tmp_path)

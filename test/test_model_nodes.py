@@ -39,6 +39,7 @@ from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
 from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.runtime import StartupError
+from pointing_teach.relight import frame_light
 from pointing_teach.vision.hand import write_threshold
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model, ModelConfig
@@ -151,6 +152,28 @@ def test_find_publishes_with_the_search_image_header(cell, scene):
     assert cell.spin_until(lambda: cell.received['object_pixel'], timeout=5.0)
     assert cell.received['object_pixel'][0].header.frame_id == 'search_frame'
     assert cell.spin_until(lambda: cell.received['finder/attention'], timeout=5.0)
+
+
+def test_find_sees_a_frame_in_the_light_its_object_was_taught_in(cell, scene, tiny_model,
+                                                                 tmp_path):
+    cell.show(scene)
+    assert cell.call('teach_object').success
+    stored = ObjectLibrary(tmp_path / 'objects').load('object-1', tiny_model.weights_sha256)
+    assert stored.light == pytest.approx(frame_light(scene))
+    cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
+
+    def overlay(match_light: bool) -> np.ndarray:
+        """The find overlay, drawn over the frame as the model saw it."""
+        cell.finder.set_parameters([Parameter('match_light', value=match_light)])
+        cell.received['finder/attention'].clear()
+        assert cell.call('find_object').success
+        assert cell.spin_until(lambda: cell.received['finder/attention'], timeout=5.0)
+        return image_to_array(cell.received['finder/attention'][0]).astype(float)
+
+    as_taught = overlay(True)
+    cell.show((scene * 0.6).astype(np.uint8))  # the camera's exposure dropped by 40 %
+    assert np.abs(overlay(True) - as_taught).mean() < 3
+    assert np.abs(overlay(False) - as_taught).mean() > 15
 
 
 def test_find_below_the_threshold_is_not_found(cell, scene):

@@ -14,6 +14,10 @@
 
 """The ``finder`` node: ``find_object`` localizes a taught object in the latest image.
 
+Each frame is first scaled to the light the object was taught in (``match_light``, on by
+default; :mod:`pointing_teach.relight`): a camera's automatic exposure and white balance drift
+between the two scenes.
+
 With ``track`` on it finds the object in every new camera frame and publishes ``object_pixel``
 for each frame it is found in: a window of ``track_window_px`` around where it was is searched
 (then one twice as wide), the whole view when the windows lose it, and every
@@ -42,6 +46,7 @@ from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import draw_find_overlay
+from pointing_teach.relight import relit
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
     DEFAULT_WINDOW_VIEWS, Tracker
 from pointing_teach.vision.inference import FindResult
@@ -54,6 +59,9 @@ PARAMETERS: ParameterTable = {
                              'image (default: the threshold shipped with the weights)',
                              {'floating_point_range': [
                                  FloatingPointRange(from_value=0.0, to_value=1.0)]}),
+    'match_light': (True, "Scale each frame's colour channels to the light the object was "
+                    'taught in (automatic exposure and white balance drift between scenes)',
+                    {}),
     'track': (False, 'Find the object in every new frame and publish object_pixel', {}),
     'track_window_px': (DEFAULT_WINDOW_PX, 'While tracking, the side of the window searched '
                         'around where the object was, in pixels of the view the model sees',
@@ -144,10 +152,14 @@ class FinderNode(ModelNode):
         """The current ``confidence_threshold``."""
         return float(self.get_parameter('confidence_threshold').value)
 
+    def _in_taught_light(self, target: TaughtObject, rgb: np.ndarray) -> np.ndarray:
+        """Return the frame in the light ``target`` was taught in, where ``match_light`` is on."""
+        return relit(rgb, target.light) if self.get_parameter('match_light').value else rgb
+
     def _find(self, target: TaughtObject,
               image: StampedImage) -> Tuple[FindResult, np.ndarray, bool, float]:
         view = self.view_of(image.rgb)
-        seen = view.warp(image.rgb)
+        seen = view.warp(self._in_taught_light(target, image.rgb))
         result = self.model.find(seen, target.feature)
         pixel = view.view_to_image([result.pixel])[0]
         threshold = self.threshold
@@ -205,8 +217,8 @@ class FinderNode(ModelNode):
         self._tracker.full_search_s = float(self.get_parameter('track_full_search_s').value)
         self._tracker.window_px = int(self.get_parameter('track_window_px').value)
         threshold = self.threshold
-        step = self._tracker.step(image.rgb, target.feature, view, threshold,
-                                  frame_time_s(image))
+        step = self._tracker.step(self._in_taught_light(target, image.rgb), target.feature,
+                                  view, threshold, frame_time_s(image))
         if step.found:
             self._pixel.publish(self.pixel_message(image.header, step.pixel))
         self.publish_overlay(self._overlay, lambda: draw_find_overlay(

@@ -42,6 +42,7 @@ from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
+from pointing_teach.relight import frame_light
 
 
 PARAMETERS: ParameterTable = {
@@ -102,7 +103,8 @@ class LocalizerNode(ModelNode):
             taught = self.library.save(
                 result.feature, self.model.weights_sha256,
                 crop_around(seen, result.pixel, self.get_parameter('exemplar_crop_px').value),
-                pixel, object_id=label, confidence=result.confidence)
+                pixel, object_id=label, confidence=result.confidence,
+                light=frame_light(image.rgb))
         except (LibraryError, OSError, ValueError) as error:
             response.success = False
             response.message = 'could not store the object in %s: %s' % (

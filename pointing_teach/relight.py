@@ -1,0 +1,71 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Show find a frame in the light its object was taught in (ROS-free).
+
+A webcam's automatic exposure and white balance change between the scene an object is taught
+in and the scene it is looked for in, by tens of percent (a cloud, a person's arm in view), and
+the finder's presence score falls with the change. The table fills most of a frame and stays
+the same between the two scenes, so the ratio of the frames' per-channel medians measures the
+change: teach records its frame's medians (:func:`frame_light`, stored with the object), and
+find scales each channel of its frame by the taught medians over its own (:func:`relit`). On
+400 new realistic simulated tables (training split, ``benchmark tables``) the finder then found
+96.8 % of the correctly taught objects instead of 93.0 % (docs/vision.md).
+
+A change beyond ``MAX_GAIN`` either way, or a channel too dark to measure, is left as it is:
+that is a new scene, not a drift of the light.
+"""
+
+from typing import Optional, Tuple
+
+import cv2
+import numpy as np
+
+Light = Tuple[float, float, float]
+# Every SAMPLE_STEP-th pixel of every SAMPLE_STEP-th row: a 640x480 frame in about 1 ms.
+SAMPLE_STEP = 4
+MAX_GAIN = 2.0
+# Below this median grey level (of 255) a channel's ratio is mostly sensor noise.
+MIN_LEVEL = 8.0
+
+
+def frame_light(rgb: np.ndarray) -> Light:
+    """Return the median of each colour channel of an (H, W, 3) uint8 frame, in grey levels."""
+    sample = np.ascontiguousarray(rgb[::SAMPLE_STEP, ::SAMPLE_STEP]).reshape(-1, 3)
+    return tuple(float(value) for value in np.median(sample, axis=0))
+
+
+def light_gains(taught: Light, light: Light) -> Optional[np.ndarray]:
+    """Return the (3,) per-channel factors from ``light`` to ``taught``, or None to leave it."""
+    taught_levels, levels = np.asarray(taught, np.float64), np.asarray(light, np.float64)
+    if taught_levels.shape != (3,) or levels.shape != (3,):
+        raise ValueError('a light is three channel levels, not %r and %r' % (taught, light))
+    if np.any(levels < MIN_LEVEL) or np.any(taught_levels < MIN_LEVEL):
+        return None
+    gains = taught_levels / levels
+    if np.any(gains > MAX_GAIN) or np.any(gains < 1.0 / MAX_GAIN):
+        return None
+    return gains
+
+
+def relit(rgb: np.ndarray, taught: Optional[Light]) -> np.ndarray:
+    """Return an (H, W, 3) uint8 frame in the ``taught`` light (the frame itself if None)."""
+    if taught is None:
+        return rgb
+    gains = light_gains(taught, frame_light(rgb))
+    if gains is None:
+        return rgb
+    levels = np.arange(256, dtype=np.float64)[:, None] * gains[None, :]
+    table = np.clip(levels + 0.5, 0, 255).astype(np.uint8)[:, None, :]  # (256, 1, 3)
+    return cv2.LUT(np.ascontiguousarray(rgb), table)
