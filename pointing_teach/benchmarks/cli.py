@@ -33,6 +33,7 @@ SUBCOMMANDS = {
     'transport': 'pointing_teach.benchmarks.transport',
     'intrinsics': 'pointing_teach.benchmarks.intrinsics',
     'track': 'pointing_teach.benchmarks.track',
+    'tables': 'pointing_teach.benchmarks.tables',
 }
 DEFAULT = 'model'
 

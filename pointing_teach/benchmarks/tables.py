@@ -1,0 +1,207 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``benchmark tables``: teach and find on a new realistic table every round, without ROS.
+
+``demo`` runs the whole cell over ROS on one simulated table (one world seed), so its rate
+says as much about that table's backdrop as about the cell. This benchmark draws a new
+realistic world for every round (table, layout, light; the camera and lens of ``sim_cell``'s
+realistic defaults, with its true calibration) and does what the localizer and the finder do on
+their table view, as ``cell --world realistic`` sets them up: a hand points at an object,
+teach (with its hand test), the person shuffles the table (new light, new places and turns, new
+distractors), find (with the finder's light matching unless ``--no-match-light``). A round
+picks the taught object when teach accepts the hand and find answers within half the object's
+size of its centre, where the simulated suction cup takes it. It runs on the training split's
+objects and hands by default: choose settings there, and look at ``--split test`` rarely.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import torch
+
+from pointing_teach.benchmarks.timing import cpu_model
+from pointing_teach.benchmarks.track import camera_calibration
+from pointing_teach.relight import frame_light, relit
+from pointing_teach.sim.camera import Mount, VirtualCamera
+from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
+from pointing_teach.table_view import TableView, view_scale
+from pointing_teach.vision import assets
+from pointing_teach.vision.assets import AssetError
+from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.model import PRECISIONS
+from pointing_teach.vision.weights_io import WeightsError
+
+DESCRIPTION = ('teach and find on a new simulated realistic table every round, as the nodes '
+               'do, without ROS: hand accepted, found, picked, position error')
+
+POINTING_ATTEMPTS = 3
+
+
+@dataclasses.dataclass
+class TableRound:
+    """One round's figures; distances in mm on the table, against the world's truth."""
+
+    seed: int
+    target: str
+    size_mm: float
+    hand_score: float
+    no_hand_score: float
+    taught: bool
+    teach_error_mm: float
+    found: bool
+    confidence: float
+    position_error_mm: float
+    light_change: float  # the find scene's exposure over the teach scene's
+
+    @property
+    def picked(self) -> bool:
+        """Whether the suction cup would take the taught object at the answer."""
+        return self.taught and self.found and self.position_error_mm <= self.size_mm / 2
+
+
+def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
+              match_light: bool) -> TableRound:
+    """Point, teach, shuffle, find in ``world``; return what the round measured."""
+    for _ in range(POINTING_ATTEMPTS - 1):
+        try:
+            target = world.point_at()
+            break
+        except RuntimeError:  # no hand fits this arrangement: the person rearranges the table
+            world.shuffle()
+    else:
+        target = world.point_at()
+    frame = world.render()
+    taught = model.teach(view.warp(frame))
+    teach_light, teach_exposure = frame_light(frame), world.light.exposure
+    teach_error = _error_mm(view, taught.pixel, world.position_mm(target))
+    world.shuffle()
+    frame = world.render()
+    no_hand = model.teach(view.warp(frame)).hand_score
+    if match_light:
+        frame = relit(frame, teach_light)
+    result = model.find(view.warp(frame), taught.feature)
+    size_mm = next(o.size_mm for o in world.objects() if o.name == target)
+    return TableRound(seed, target, size_mm, taught.hand_score, no_hand, taught.hand_seen,
+                      teach_error, result.found, result.confidence,
+                      _error_mm(view, result.pixel, world.position_mm(target)),
+                      world.light.exposure / teach_exposure)
+
+
+def _error_mm(view: TableView, view_pixel, truth_mm) -> float:
+    answer = view.view_to_robot(np.asarray(view_pixel, np.float64)[None])[0]
+    return float(np.hypot(*(answer - np.asarray(truth_mm))))
+
+
+def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[str, float]:
+    """Return the shares (%) and the position errors (mm) over ``rounds``.
+
+    ``no_hand_refused`` is the share of the search scenes (no hand in them) whose hand score is
+    below ``hand_threshold`` (nan without one).
+    """
+    def share(flags) -> float:
+        flags = list(flags)
+        return 100.0 * sum(flags) / len(flags) if flags else math.nan
+
+    on_target = [r for r in rounds if r.taught and r.teach_error_mm <= r.size_mm / 2]
+    errors = [r.position_error_mm for r in rounds if r.taught and r.found]
+    return {
+        'rounds': len(rounds),
+        'hand_accepted': share(r.taught for r in rounds),
+        'no_hand_refused': (math.nan if hand_threshold is None else
+                            share(r.no_hand_score < hand_threshold for r in rounds)),
+        'taught_on_target': share(r in on_target for r in rounds),
+        'found_of_taught_on_target': share(r.found for r in on_target),
+        'picked': share(r.picked for r in rounds),
+        'error_mm_median': float(np.median(errors)) if errors else math.nan,
+        'error_mm_p95': float(np.percentile(errors, 95)) if errors else math.nan,
+        'error_mm_max': float(max(errors)) if errors else math.nan,
+    }
+
+
+def realistic_setup(model: PointingModel) -> Tuple[VirtualCamera, TableView, Realism]:
+    """Return sim_cell's realistic camera, its table view as the nodes build it, its Realism."""
+    camera = VirtualCamera.mounted(Mount())
+    scale = view_scale(model.scene.object_size_px, REALISTIC_MODEL_VIEW.object_size_mm)
+    view = TableView.build(camera_calibration(camera, None), camera.size, scale,
+                           box_mm=REALISTIC_MODEL_VIEW.box_mm)
+    return camera, view, Realism()
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of the tables benchmark."""
+    parser.add_argument('--rounds', type=int, default=200, help='rounds, each on a new table')
+    parser.add_argument('--split', choices=('train', 'test'), default='train',
+                        help="the emoji objects and hands (default: %(default)s; 'test' holds "
+                             'the held-out ones the demo uses)')
+    parser.add_argument('--seed', type=int, default=0,
+                        help='round i draws the world of seed 1000 seed + i')
+    parser.add_argument('--no-match-light', dest='match_light', action='store_false',
+                        help="turn the finder's match_light off")
+    parser.add_argument('--weights', help='weights file (default: the shipped weights)')
+    parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
+                        help='the finder rule of this many turns (default: %(default)s, as the '
+                             'realistic cell sets)')
+    parser.add_argument('--precision', choices=PRECISIONS, default='auto',
+                        help="the backbone's arithmetic (default: %(default)s)")
+    parser.add_argument('--threads', type=int, default=None,
+                        help="torch threads (default: torch's own choice)")
+    parser.add_argument('--json', help='write the rounds and the summary to this file')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print what the rounds measured."""
+    if args.rounds < 1:
+        sys.stderr.write('benchmark tables: error: --rounds must be at least 1\n')
+        return 2
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    try:
+        model = PointingModel.load(args.weights, precision=args.precision, turns=args.turns)
+        objects, hands = assets.load_object_sprites(args.split), assets.load_hand_sprites(
+            args.split)
+    except (AssetError, WeightsError, ValueError) as error:
+        sys.stderr.write('benchmark tables: error: %s\n' % error)
+        return 1
+    camera, view, realism = realistic_setup(model)
+    rounds = []
+    for index in range(args.rounds):
+        seed = 1000 * args.seed + index
+        world = SimWorld(objects, hands, seed=seed, camera=camera, realism=realism)
+        rounds.append(run_round(model, view, world, seed, args.match_light))
+    figures = summary(rounds, model.hand_threshold)
+    first = 1000 * args.seed
+    print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %d '
+          'turns, light %s' % (len(rounds), args.split, first, first + len(rounds) - 1,
+                               model.rule.turns,
+                               'matched' if args.match_light else 'not matched'))
+    print('cpu %s, model %s %s' % (cpu_model(), model.weights_sha256[:12], model.precision))
+    print('hand accepted %.1f %% (threshold %s); search scenes without a hand refused %.1f %%'
+          % (figures['hand_accepted'], 'none' if model.hand_threshold is None
+             else '%.1f' % model.hand_threshold, figures['no_hand_refused']))
+    print('taught on the target %.1f %%; of those, found %.1f %%'
+          % (figures['taught_on_target'], figures['found_of_taught_on_target']))
+    print('picked the taught object %.1f %% of rounds; position error when found: median %.2f, '
+          'p95 %.2f, max %.2f mm' % (figures['picked'], figures['error_mm_median'],
+                                     figures['error_mm_p95'], figures['error_mm_max']))
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump({'summary': figures, 'rounds': [
+                dict(dataclasses.asdict(r), picked=r.picked) for r in rounds]}, stream, indent=1)
+    return 0
