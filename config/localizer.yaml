@@ -16,6 +16,7 @@ localizer:
     view_box_mm: [0.0, 0.0, 0.0, 0.0]  # robot x_min, x_max, y_min, y_max the view keeps to; empty: all it sees
     max_view_px: 1024        # longest side of the table view
     require_hand: true       # refuse to teach when the weights' hand test sees no pointing hand
+    # hand_threshold defaults to the one shipped with the weights; set it to override.
     library_object: ''       # the object library/forget and library/rename act on
     library_new_id: ''       # the id library/rename gives it
     auto_teach: false        # hands-free: teach when the hand holds still over an object

@@ -350,7 +350,20 @@ def test_teach_refuses_an_image_without_a_pointing_hand(ros_context, executor, s
     assert response.message.startswith('no pointing hand seen in the latest image')
     assert 'point at the object with your hand in view' in response.message
     assert list((tmp_path / 'objects').iterdir()) == []
+    assert cell.localizer.get_parameter('hand_threshold').value == 1e9
     cell.localizer.set_parameters([Parameter('require_hand', value=False)])
+    assert cell.call('teach_object').success
+
+
+def test_the_hand_threshold_parameter_overrides_the_weights_files(
+        ros_context, executor, spin_until, call, handed_model, scene, tmp_path):
+    cell = Cell(ros_context, executor, spin_until, call, handed_model, tmp_path / 'objects')
+    cell.show(scene)
+    score = float(cell.call('teach_object').message.split('hand score ')[1].split(',')[0])
+    cell.localizer.set_parameters([Parameter('hand_threshold', value=score + 1.0)])
+    refused = cell.call('teach_object')
+    assert not refused.success and 'needs %.1f' % (score + 1.0) in refused.message
+    cell.localizer.set_parameters([Parameter('hand_threshold', value=score - 1.0)])
     assert cell.call('teach_object').success
 
 

@@ -29,6 +29,7 @@ same message as teach gives.
 """
 
 import json
+import math
 from typing import Callable, List, Optional
 
 from geometry_msgs.msg import PointStamped
@@ -48,8 +49,11 @@ from pointing_teach.relight import frame_light
 PARAMETERS: ParameterTable = {
     'label': ('', 'Id under which the next teach stores the object (empty = object-N)', {}),
     'exemplar_crop_px': (48, 'Side of the exemplar crop stored with the object, in pixels', {}),
-    'require_hand': (True, 'Refuse to teach when no pointing hand is seen (by the hand threshold '
-                     'shipped with the weights; weights without one teach from any image)', {}),
+    'require_hand': (True, 'Refuse to teach when no pointing hand is seen (hand score below '
+                     'hand_threshold; weights without a threshold teach from any image)', {}),
+    'hand_threshold': (None, "The hand score a teach needs (default: the weights file's; lower "
+                       'it where a noisy camera has hands refused, at the cost of teaching '
+                       'from more scenes without one)', {}),
     'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
     'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
 }
@@ -62,7 +66,8 @@ class LocalizerNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('localizer', model=model, **kwargs)
-        declare_parameters(self, PARAMETERS)
+        declare_parameters(self, PARAMETERS, {'hand_threshold': (
+            math.nan if self.model.hand_threshold is None else self.model.hand_threshold)})
         self._taught = self.create_publisher(PointStamped, 'taught_object', 10)
         self._overlay = self.create_overlay_publisher('localizer/attention')
         # In teach's group: the library has one writer at a time.
@@ -88,13 +93,14 @@ class LocalizerNode(ModelNode):
         view = self.view_of(image.rgb)
         seen = view.warp(image.rgb)
         result = self.model.teach(seen)
-        if not result.hand_seen and self.get_parameter('require_hand').value:
+        threshold = float(self.get_parameter('hand_threshold').value)
+        if (self.get_parameter('require_hand').value and not math.isnan(threshold)
+                and result.hand_score < threshold):
             response.success = False
             response.message = (
                 'no pointing hand seen in the latest image (hand score %.1f, needs %.1f): point '
                 'at the object with your hand in view of the camera, clear of the object and of '
-                'the image border, and teach again'
-                % (result.hand_score, self.model.hand_threshold))
+                'the image border, and teach again' % (result.hand_score, threshold))
             self.get_logger().info(response.message)
             return response
         pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
