@@ -79,14 +79,7 @@ class TableRound:
 def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
               match_light: bool) -> TableRound:
     """Point, teach, shuffle, find in ``world``; return what the round measured."""
-    for _ in range(POINTING_ATTEMPTS - 1):
-        try:
-            target = world.point_at()
-            break
-        except RuntimeError:  # no hand fits this arrangement: the person rearranges the table
-            world.shuffle()
-    else:
-        target = world.point_at()
+    target = _point(world)
     frame = world.render()
     taught = model.teach(view.warp(frame))
     teach_light, teach_exposure = frame_light(frame), world.light.exposure
@@ -104,6 +97,16 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
                       world.light.exposure / teach_exposure)
 
 
+def _point(world: SimWorld) -> str:
+    """Point at an object; where no hand fits the arrangement, the person rearranges the table."""
+    for _ in range(POINTING_ATTEMPTS - 1):
+        try:
+            return world.point_at()
+        except RuntimeError:
+            world.shuffle()
+    return world.point_at()
+
+
 def _error_mm(view: TableView, view_pixel, truth_mm) -> float:
     answer = view.view_to_robot(np.asarray(view_pixel, np.float64)[None])[0]
     return float(np.hypot(*(answer - np.asarray(truth_mm))))
@@ -119,15 +122,17 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
         flags = list(flags)
         return 100.0 * sum(flags) / len(flags) if flags else math.nan
 
-    on_target = [r for r in rounds if r.taught and r.teach_error_mm <= r.size_mm / 2]
+    def on_target(r: TableRound) -> bool:
+        return r.taught and r.teach_error_mm <= r.size_mm / 2
+
     errors = [r.position_error_mm for r in rounds if r.taught and r.found]
     return {
         'rounds': len(rounds),
         'hand_accepted': share(r.taught for r in rounds),
         'no_hand_refused': (math.nan if hand_threshold is None else
                             share(r.no_hand_score < hand_threshold for r in rounds)),
-        'taught_on_target': share(r in on_target for r in rounds),
-        'found_of_taught_on_target': share(r.found for r in on_target),
+        'taught_on_target': share(on_target(r) for r in rounds),
+        'found_of_taught_on_target': share(r.found for r in rounds if on_target(r)),
         'picked': share(r.picked for r in rounds),
         'error_mm_median': float(np.median(errors)) if errors else math.nan,
         'error_mm_p95': float(np.percentile(errors, 95)) if errors else math.nan,

@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
+from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
 from pointing_teach.table_view import TableView, view_scale
@@ -176,8 +177,11 @@ class TrackRun:
 
 
 def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
-              feature: np.ndarray, threshold: float) -> TrackRun:
-    """Offer ``frames`` at the scene's rate in real time; track the newest one when free."""
+              feature: np.ndarray, threshold: float, light: Optional[Light] = None) -> TrackRun:
+    """Offer ``frames`` at the scene's rate in real time; track the newest one when free.
+
+    Each frame is first brought to the taught ``light``, as the finder's ``match_light`` does.
+    """
     period = 1.0 / scene.fps
     run = TrackRun([], [], [], [], [], 0, 0, 0.0, len(frames))
     start = time.perf_counter()
@@ -187,7 +191,8 @@ def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
         now = time.perf_counter()
         if now < arrival:
             time.sleep(arrival - now)
-        step = tracker.step(frames[index], feature, scene.view, threshold, index * period)
+        step = tracker.step(relit(frames[index], light), feature, scene.view, threshold,
+                            index * period)
         done = time.perf_counter()
         run.indices.append(index)
         run.latency_ms.append(1000.0 * (done - arrival))
@@ -242,7 +247,8 @@ def run(args: argparse.Namespace) -> int:
         scene = MovingScene(camera_calibration(camera, lens), args.object_size_mm,
                             seed=args.seed, fps=args.fps, speed_mm_s=args.speed_mm_s,
                             scene=model.scene)
-        taught = model.teach(scene.view.warp(scene.frame(0, hand=True)))
+        teach_frame = scene.frame(0, hand=True)
+        taught = model.teach(scene.view.warp(teach_frame))
         frames = [scene.frame(index) for index in range(args.frames)]
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark track: error: %s\n' % error)
@@ -252,7 +258,8 @@ def run(args: argparse.Namespace) -> int:
     for frame in frames[:5]:  # warm-up: the first calls of each size allocate
         tracker.step(frame, taught.feature, scene.view, model.threshold, 0.0)
     tracker.reset()
-    result = run_paced(tracker, scene, frames, taught.feature, model.threshold)
+    result = run_paced(tracker, scene, frames, taught.feature, model.threshold,
+                       frame_light(teach_frame))
     tracked = len(result.indices)
     lost = sum(error > args.max_error_px for error in result.errors_px)
     found_errors = [error for error in result.errors_px if math.isfinite(error)]
