@@ -53,7 +53,8 @@ PARAMETERS: ParameterTable = {
                      'hand_threshold; weights without a threshold teach from any image)', {}),
     'hand_threshold': (None, "The hand score a teach needs (default: the weights file's; lower "
                        'it where a noisy camera has hands refused, at the cost of teaching '
-                       'from more scenes without one)', {}),
+                       'from more scenes without one)',
+                       {'additional_constraints': 'double; NaN: no hand test'}),
     'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
     'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
 }

@@ -118,6 +118,8 @@ def format_usage(usage: NodeUsage) -> str:
         for key in ('floating_point_range', 'integer_range'):
             for bounds in extra.get(key, []):
                 facts.append('range %g to %g' % (bounds.from_value, bounds.to_value))
+        if extra.get('additional_constraints'):
+            facts.append(extra['additional_constraints'])
         shown = 'set at start' if default is None else repr(default)
         if name in config and config[name] != default:
             shown += ', %s sets %r' % (os.path.basename(config_path), config[name])
