@@ -56,7 +56,9 @@ def peer(ros_context, executor):
 
 
 def _start(ros_context, executor, port, **parameters):
-    values = {'port': port, 'reconnect_period_s': 0.2, 'reply_timeout_s': 0.3}
+    # The node's own reply timeout: a 0.3 s one timed the emulator's pty out (a write
+    # timeout, the driver reconnecting) on a loaded 2-core CI machine.
+    values = {'port': port, 'reconnect_period_s': 0.2, 'reply_timeout_s': 1.0}
     values.update(parameters)
     node = DobotNode(context=ros_context, parameter_overrides=[
         Parameter(name, value=value) for name, value in values.items()])
