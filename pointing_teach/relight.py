@@ -60,8 +60,11 @@ def light_gains(taught: Light, light: Light) -> Optional[np.ndarray]:
 
 
 def relit(rgb: np.ndarray, taught: Optional[Light]) -> np.ndarray:
-    """Return an (H, W, 3) uint8 frame in the ``taught`` light (the frame itself if None)."""
-    if taught is None:
+    """Return an (H, W, 3) uint8 frame in the ``taught`` light (the frame itself if None).
+
+    A frame without pixels (the nodes refuse it by size later) is returned as it is.
+    """
+    if taught is None or rgb.size == 0:
         return rgb
     gains = light_gains(taught, frame_light(rgb))
     if gains is None:

@@ -14,6 +14,8 @@
 
 """Find sees its frame in the light the object was taught in."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -59,6 +61,15 @@ def test_beyond_a_drift_the_frame_is_left_as_it_is(light):
     dark = np.full((40, 40, 3), 200.0 / (MAX_GAIN + 0.5), np.float32).astype(np.uint8)
     assert light_gains(light, frame_light(dark)) is None
     assert relit(dark, light) is dark
+
+
+def test_a_frame_without_pixels_is_left_as_it_is():
+    # An empty Image message reaches the finder as an (0, W, 3) frame; it is refused by size
+    # after this, and must not make NaN medians (and their warnings) on the way.
+    empty = np.zeros((0, 5, 3), np.uint8)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        assert relit(empty, (100.0, 100.0, 100.0)) is empty
 
 
 def test_a_light_is_three_levels():
