@@ -190,3 +190,48 @@ def test_a_one_at_a_time_node_spins_off_the_main_thread_and_stops_on_a_signal(si
     assert first == 'worker'  # torch's OpenMP threads would spin-wait on the main thread
     assert process.returncode == 0
     assert 'Traceback' not in stderr and 'main' not in stdout
+
+
+STALLING_NODE = '''
+import ctypes, sys, time
+from rclpy.node import Node
+from pointing_teach.nodes.runtime import run_nodes
+
+HOLD_GIL = sys.argv[1] == 'hold'
+
+class Stalling(Node):
+    def __init__(self):
+        super().__init__('stalling')
+        self.create_timer(0.1, self.tick)
+
+    def tick(self):
+        print('tick', flush=True)
+        if HOLD_GIL:  # a C call that keeps the GIL, as the blocked take_message did
+            ctypes.PyDLL(None).sleep(60)
+        else:  # waits that release it must never trip the watchdog
+            time.sleep(4.0)
+            print('slept', flush=True)
+
+run_nodes(lambda: [Stalling()], stall_limit_s=2.0)
+'''
+
+
+@pytest.mark.parametrize('stall', ['hold', 'release'])
+def test_a_process_stalled_with_the_gil_held_exits_1_with_its_stacks_and_a_sleep_does_not(
+        stall):
+    process = subprocess.Popen([sys.executable, '-c', STALLING_NODE, stall],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout.readline() == 'tick\n'
+        if stall == 'release':
+            assert process.stdout.readline() == 'slept\n'
+            process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=40)
+    finally:
+        process.kill()
+    if stall == 'hold':
+        assert process.returncode == 1
+        assert stderr.startswith('Timeout (0:00:02)!'), stderr
+        assert 'in tick' in stderr  # where it stalled, with every thread's stack
+    else:
+        assert process.returncode == 0 and 'Timeout' not in stderr, stderr

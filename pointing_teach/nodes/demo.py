@@ -46,7 +46,7 @@ from pointing_teach.nodes.cell import build_cell, sim_state_overrides, world_par
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
-                                          StartupError)
+                                          StallWatchdog, StartupError)
 from pointing_teach.nodes.trigger_client import call_trigger, READY_TIMEOUT_S, ShutDown
 
 SERVICE_TIMEOUT_S = 120.0
@@ -359,7 +359,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
         os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))
     try:
-        report = run(args)
+        with StallWatchdog():  # its nodes spin in this process, as run_nodes' do
+            report = run(args)
     except ShutDown as error:
         print('demo: %s' % error, file=sys.stderr)
         return 130

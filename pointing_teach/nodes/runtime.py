@@ -14,6 +14,7 @@
 
 """What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
 
+import faulthandler
 import os
 import sys
 import threading
@@ -30,6 +31,7 @@ from rclpy.node import Node
 from pointing_teach.nodes.parameters import format_usage, NodeUsage, wants_help
 
 SHUTDOWN_WAIT_S = 10.0
+STALL_LIMIT_S = 30.0
 
 
 def default_to_localhost() -> None:
@@ -115,6 +117,45 @@ def stop_spinning(executor: Executor) -> None:
     guard.trigger()
 
 
+class StallWatchdog:
+    """End the process, printing every thread's stack, once no Python code could run for a while.
+
+    A spin thread blocked inside the middleware while it holds the GIL stops every thread of
+    the process, the signal handlers included: the node then neither answers nor exits, and
+    says nothing. It happened a few times in a hundred runs of the test that starts the cell's
+    nodes as processes, in the localizer and in the finder, each time inside rclpy's
+    ``take_message`` (which keeps the GIL across the rmw's locks: ros2/rclpy#1722, #1025).
+    faulthandler's timer thread needs no GIL; a Python thread re-arms it ten times per limit, so it
+    fires only when that thread could not run for ``limit_s``. It then writes "Timeout" and the
+    stacks to stderr and exits with status 1, so that the user sees why and a supervisor (launch's
+    ``respawn``, systemd) can start the node again. Waits that release the GIL, as rclpy's
+    ``wait``, torch, OpenCV and ``time.sleep`` do, never trip it; a process stopped (Ctrl-Z)
+    for longer than the limit exits when it is continued.
+    """
+
+    def __init__(self, limit_s: float = STALL_LIMIT_S) -> None:
+        self._limit_s, self._beat_s = limit_s, limit_s / 10
+        self._stopped = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name='stall-watchdog', daemon=True)
+
+    def _beat(self) -> None:
+        while True:
+            faulthandler.dump_traceback_later(self._limit_s, exit=True, file=sys.__stderr__)
+            if self._stopped.wait(self._beat_s):
+                return
+
+    def __enter__(self) -> 'StallWatchdog':
+        if sys.__stderr__ is not None:  # faulthandler writes to a file descriptor
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self._stopped.set()
+        if self._thread.is_alive():
+            self._thread.join()
+        faulthandler.cancel_dump_traceback_later()
+
+
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
              usage: Optional[NodeUsage] = None, one_at_a_time: bool = False) -> int:
     """Run the one node built by ``make_node``; see :func:`run_nodes`.
@@ -134,7 +175,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
 
 def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]] = None,
               threads: int = 4, usage: Optional[NodeUsage] = None,
-              executor: Optional[Callable[[], Executor]] = None) -> int:
+              executor: Optional[Callable[[], Executor]] = None,
+              stall_limit_s: float = STALL_LIMIT_S) -> int:
     """Initialise rclpy, spin the nodes built by ``make_nodes`` until shutdown, clean up.
 
     With ``-h`` or ``--help`` (outside ``--ros-args``) it prints ``usage`` and returns 0
@@ -148,10 +190,17 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
 
     Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
+    From start to end a :class:`StallWatchdog` ends the process if it stalls ``stall_limit_s``.
     """
     if usage is not None and wants_help(args):
         return print_usage(usage)
     configure_middleware()
+    with StallWatchdog(stall_limit_s):
+        return _spin_nodes(make_nodes, args, threads, executor)
+
+
+def _spin_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]],
+                threads: int, executor: Optional[Callable[[], Executor]]) -> int:
     nodes: List[Node] = []
     spinning: Optional[Executor] = None
     spinner: Optional[threading.Thread] = None
