@@ -34,9 +34,10 @@ from pointing_teach.vision.model import build_model, feature_size, ModelConfig
 from pointing_teach.vision.patches import object_patches
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.train import (absent_cell_loss, batch_negative_loss, beam_hits,
-                                         box_blur, calibrate_threshold, FINAL_PHASE,
-                                         FINE_TUNE_LR, FINE_TUNE_STEPS, finder_cell_loss,
-                                         image_saliency, learning_rate, phase_generators,
+                                         blend_networks, box_blur, calibrate_threshold,
+                                         FINAL_PHASE, FINE_TUNE_BLEND, FINE_TUNE_LR,
+                                         FINE_TUNE_STEPS, finder_cell_loss, image_saliency,
+                                         learning_rate, phase_generators,
                                          pointing_losses, step_batch, step_losses, train,
                                          train_config_from_args, TrainConfig)
 from pointing_teach.vision.weights_io import (calibrated_turns, file_sha256, load_weights,
@@ -252,6 +253,12 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == (
         'train: error: --init fine-tunes the network of its file as it is: no --calibrate, '
         '--baselines, --width or --beam-outside with it\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--blend', '0.5']) == 1
+    assert capsys.readouterr().err == (
+        'train: error: --blend mixes a fine-tune with the network it began from: give it with '
+        '--init\n')
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--init', '--blend', '0']) == 1
+    assert capsys.readouterr().err == 'train: error: --blend must be in (0, 1], not 0\n'
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--changed-share', '2']) == 1
     assert capsys.readouterr().err == 'train: error: --changed-share must be in [0, 1], not 2\n'
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--init',
@@ -399,3 +406,19 @@ def test_a_fine_tune_starts_from_its_weights_and_writes_a_loadable_file(tmp_path
     moved = [not torch.equal(a, b) for a, b in zip(initial.state_dict().values(),
                                                    tuned.state_dict().values())]
     assert any(moved)
+    # What is written lies half way between the start and the fine-tune the checkpoint keeps.
+    assert metrics['init']['blend'] == FINE_TUNE_BLEND == 0.5
+    fine_tuned = torch.load(out / 'checkpoint.pt', weights_only=True)['model']
+    for name, value in tuned.state_dict().items():
+        expected = (initial.state_dict()[name] + fine_tuned[name]) / 2
+        assert torch.allclose(value, expected, atol=1e-7) if value.is_floating_point() else (
+            torch.equal(value, fine_tuned[name]))
+
+
+def test_a_blend_mixes_two_networks_weight_by_weight_and_keeps_the_counts() -> None:
+    start = {'weight': torch.zeros(3), 'count': torch.tensor(4)}
+    tuned = {'weight': torch.tensor([1.0, 2.0, -4.0]), 'count': torch.tensor(9)}
+    blended = blend_networks(start, tuned, 0.25)
+    assert torch.equal(blended['weight'], torch.tensor([0.25, 0.5, -1.0]))
+    assert torch.equal(blended['count'], torch.tensor(9))
+    assert torch.equal(blend_networks(start, tuned, 1.0)['weight'], tuned['weight'])

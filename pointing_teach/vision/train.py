@@ -39,7 +39,9 @@ thresholds for the finder rule the flags name and writes the same files (no curv
 ``--init [WEIGHTS]`` fine-tunes that file's network (the shipped one without a file) instead of
 training from scratch, on a short schedule of its own (``FINE_TUNE_*``: every step with the
 finder phase's losses, on the curriculum's final scenes, at a lower learning rate); the
-presence and hand thresholds are calibrated anew on training pairs, as after any run.
+presence and hand thresholds are calibrated anew on training pairs, as after any run. The
+network written is ``--blend`` of the fine-tuned one and the rest the start's, weight by weight
+(:func:`blend_networks`); ``checkpoint.pt`` keeps the fine-tuned one.
 ``--changed-share S`` draws the search objects of that share of the training pairs turned,
 rescaled, relit and blurred (:class:`~.conditions.TrainingChanges`).
 ``--objects``, ``--hands`` and ``--backdrops`` draw ``--own-share`` of the pairs from the user's
@@ -109,6 +111,10 @@ BANK_TURN_PRIOR = 0.08
 FINE_TUNE_STEPS = 1200
 FINE_TUNE_LR = 2e-4
 FINE_TUNE_WARMUP_STEPS = 50
+# The fine-tuned network's share in the one ``--init`` writes. Chosen on validation hands of a
+# new style: it kept the font's figures, which the fine-tune alone lost, and learned the new
+# hands as well (docs/own_data.md, "Blending").
+FINE_TUNE_BLEND = 0.5
 FINAL_PHASE = ((0, (0, 0)), (0, (1, 1)))  # both early phases end before step 0
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
@@ -629,6 +635,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                              'defaults become the fine-tune schedule (%d steps, all with the '
                              "finder phase's losses, lr %g, exemplars with the scene's own "
                              'distractors from the first step)' % (FINE_TUNE_STEPS, FINE_TUNE_LR))
+    parser.add_argument('--blend', type=float,
+                        help="with --init: the fine-tuned network's share in the weights "
+                             "written, the rest --init's network, weight by weight; 1 writes "
+                             'the fine-tuned network as it is (default %g)' % FINE_TUNE_BLEND)
     parser.add_argument('--steps', type=int,
                         help='all steps, the finder phase included (default %d, %d with --init)'
                              % (defaults.steps, FINE_TUNE_STEPS))
@@ -800,6 +810,19 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
                        changes=changes, **schedule)
 
 
+def blend_networks(start: Dict[str, torch.Tensor], tuned: Dict[str, torch.Tensor],
+                   share: float) -> Dict[str, torch.Tensor]:
+    """Return ``share`` of ``tuned`` plus ``1 - share`` of ``start``, tensor by tensor.
+
+    Weight-space ensembling of a fine-tune with the network it began from (WiSE-FT, Wortsman
+    et al., CVPR 2022): a fine-tune this short stays in the start's basin, so the mean of the
+    two is a network too, and it keeps more of what the start knew than the fine-tune does.
+    Integer buffers (counts) are ``tuned``'s. Both must be state dicts of one architecture.
+    """
+    return {name: torch.lerp(start[name].to(value.device), value, share)
+            if value.is_floating_point() else value for name, value in tuned.items()}
+
+
 def initial_network(path: str, scene: SceneConfig) -> Tuple[torch.nn.Module, Dict[str, str]]:
     """Return (network, its record for the metrics) of the weights file ``--init`` names.
 
@@ -844,6 +867,13 @@ def main(argv: Optional[List[str]] = None) -> int:
                                   args.width is not None or args.beam_outside is not None):
         sys.stderr.write('train: error: --init fine-tunes the network of its file as it is: '
                          'no --calibrate, --baselines, --width or --beam-outside with it\n')
+        return 1
+    if args.blend is not None and args.init is None:
+        sys.stderr.write('train: error: --blend mixes a fine-tune with the network it began '
+                         'from: give it with --init\n')
+        return 1
+    if args.blend is not None and not 0.0 < args.blend <= 1.0:
+        sys.stderr.write('train: error: --blend must be in (0, 1], not %g\n' % args.blend)
         return 1
     if not 0.0 <= args.changed_share <= 1.0:
         sys.stderr.write('train: error: --changed-share must be in [0, 1], not %g\n'
@@ -899,7 +929,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             result = train(config, train_config, generator, out_dir, args.resume, sys.stderr,
                            init, device, ranks)
             if init_record:
-                result['init'] = init_record
+                share = FINE_TUNE_BLEND if args.blend is None else args.blend
+                result['model'].load_state_dict(
+                    blend_networks(init, result['model'].state_dict(), share))
+                result['init'] = dict(init_record, blend=share)
             if ranks.main:
                 finish(result, config, train_config, scene, generator, out_dir,
                        args.ship and args.baselines is None, args.views, rules)
