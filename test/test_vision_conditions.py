@@ -22,9 +22,9 @@ import pytest
 import torch
 
 from pointing_teach.vision import evaluate
-from pointing_teach.vision.conditions import (blurred, conditions, contrasted, everything_at_once,
-                                              jpeg_compressed, noisy, relit, rescaled,
-                                              TrainingChanges, turned)
+from pointing_teach.vision.conditions import (blurred, CameraChanges, conditions, contrasted,
+                                              everything_at_once, jpeg_compressed, noisy, relit,
+                                              rescaled, scene_change, TrainingChanges, turned)
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneChange, SceneConfig
 from pointing_teach.vision.weights_io import save_weights
@@ -151,6 +151,39 @@ def test_training_changes_turn_rescale_relight_and_blur_the_search_objects() -> 
     assert np.array_equal(same.search, plain.search) and same.search_box == plain.search_box
     turned_exemplar = TrainingChanges(share=0.0, exemplar_turned=1.0).scene_change()
     assert generator.pair(5, 2, change=turned_exemplar).target_box != plain.target_box
+
+
+def test_a_camera_changes_the_light_and_adds_noise_within_its_bounds() -> None:
+    grey, rng = np.full((60, 80, 3), 100, np.uint8), np.random.default_rng(2)
+    camera = CameraChanges(share=1.0, vignetting=0.0, shot_noise=0.0)
+    seen = [camera.image(grey, rng).astype(np.float64) for _ in range(50)]
+    means = np.array([image.mean(axis=(0, 1)) for image in seen])  # (50, 3) channel levels
+    assert means.min() >= 100 * 0.7 * 0.9 - 1 and means.max() <= 100 * 1.3 * 1.1 + 1
+    assert means.std(axis=0).min() > 5  # the light changes from image to image
+    assert np.mean([image.std(axis=(0, 1)).mean() for image in seen]) == pytest.approx(
+        2.0, abs=0.2)  # the read noise
+    dark_corner = CameraChanges(share=1.0, exposure_drift=0.0, white_balance_drift=0.0,
+                                vignetting=0.35, noise_sigma=0.0, shot_noise=0.0)
+    levels = [dark_corner.image(grey, rng).min() for _ in range(50)]
+    assert 65 <= min(levels) < 100 and max(levels) <= 100
+    assert CameraChanges(share=0.0).image(grey, rng) is grey
+    with pytest.raises(ValueError, match='share must be in'):
+        CameraChanges(share=1.5)
+
+
+def test_camera_changes_see_both_images_of_a_pair_and_keep_its_labels() -> None:
+    generator = synthetic_generator()
+    plain = generator.pair(5, 2)
+    change = scene_change(TrainingChanges(share=0.0, exemplar_turned=0.0),
+                          CameraChanges(share=1.0))
+    first, again = (generator.pair(5, 2, change=change) for _ in range(2))
+    assert np.array_equal(first.exemplar, again.exemplar)  # seeded by the pair
+    assert not np.array_equal(first.exemplar, plain.exemplar)
+    assert not np.array_equal(first.search, plain.search)
+    assert (first.target_box, first.search_box, first.fingertip_xy) == (
+        plain.target_box, plain.search_box, plain.fingertip_xy)
+    assert np.abs(first.exemplar.astype(int) - plain.exemplar).mean() < 40
+    assert scene_change(None, None) == SceneChange()
 
 
 def test_the_conditions_cover_the_issue_and_the_hand_extremes() -> None:

@@ -261,6 +261,8 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert capsys.readouterr().err == 'train: error: --blend must be in (0, 1], not 0\n'
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--changed-share', '2']) == 1
     assert capsys.readouterr().err == 'train: error: --changed-share must be in [0, 1], not 2\n'
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--camera-share', '-1']) == 1
+    assert capsys.readouterr().err == 'train: error: --camera-share must be in [0, 1], not -1\n'
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--init',
                            str(tmp_path / 'missing.pt')]) == 1
     assert capsys.readouterr().err.endswith('not found\n')
@@ -371,7 +373,9 @@ def test_init_names_the_fine_tune_schedule() -> None:
     assert [end for end, _ in phase_generators(easy_generator(), fine)[:-1]] == [0, 0]
     scratch = train_config_from_args(train_cli.parse_args(['--changed-share', '0.5']))
     assert (scratch.steps, scratch.finder_steps, scratch.lr) == (9600, 1600, 1e-3)
-    assert scratch.changes.share == 0.5
+    assert scratch.changes.share == 0.5 and scratch.camera is None
+    camera = train_config_from_args(train_cli.parse_args(['--init', '--camera-share', '0.25']))
+    assert camera.camera.share == 0.25 and camera.changes is None
     own = train_config_from_args(train_cli.parse_args(['--init', 'x.pt', '--steps', '30',
                                                        '--finder-steps', '10']))
     assert (own.steps, own.finder_steps) == (30, 10)

@@ -209,6 +209,57 @@ class TrainingChanges:
 
 
 @dataclass(frozen=True)
+class CameraChanges:
+    """A webcam's light and sensor on a share of training images (``train --camera-share``).
+
+    Each exemplar and each search image is, with probability ``share`` and on its own, seen as
+    the realistic cell's camera sees its table: an exposure and a white balance drawn within
+    +-``exposure_drift`` and +-``white_balance_drift``, vignetting up to ``vignetting`` about a
+    centre anywhere in the image (the model's view is a crop of the frame), and sensor noise of
+    ``noise_sigma`` grey levels plus up to ``shot_noise`` * sqrt(level). The defaults are the
+    simulated realistic world's (``sim.world.Realism``); its hand test met them untrained.
+    """
+
+    share: float = 0.5
+    exposure_drift: float = 0.3
+    white_balance_drift: float = 0.1
+    vignetting: float = 0.35
+    noise_sigma: float = 2.0
+    shot_noise: float = 0.3
+
+    def __post_init__(self) -> None:
+        """Refuse a share outside [0, 1]."""
+        if not 0.0 <= self.share <= 1.0:
+            raise ValueError('share must be in [0, 1], not %r' % self.share)
+
+    def image(self, image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Return the (H, W, 3) uint8 RGB ``image`` as the camera records it (or as drawn)."""
+        if rng.uniform() >= self.share:
+            return image
+        height, width = image.shape[:2]
+        rows, columns = np.mgrid[0:height, 0:width].astype(np.float32)
+        centre_row, centre_column = rng.uniform(0, height), rng.uniform(0, width)
+        radius2 = ((rows - centre_row) ** 2 + (columns - centre_column) ** 2) / float(
+            height ** 2 + width ** 2)  # the distance's square over the diagonal's
+        falloff = 1.0 - rng.uniform(0.0, self.vignetting) * np.minimum(radius2, 1.0)
+        balance = 1.0 + rng.uniform(-self.white_balance_drift, self.white_balance_drift, 3)
+        exposure = 1.0 + rng.uniform(-self.exposure_drift, self.exposure_drift)
+        level = image * (falloff[:, :, None] * (exposure * balance)).astype(np.float32)
+        sigma = self.noise_sigma + rng.uniform(0.0, self.shot_noise) * np.sqrt(level)
+        noise = rng.standard_normal(image.shape, dtype=np.float32)
+        return np.clip(level + noise * sigma + 0.5, 0, 255).astype(np.uint8)
+
+
+def scene_change(changes: Optional[TrainingChanges], camera: Optional[CameraChanges]
+                 ) -> SceneChange:
+    """Return the :class:`~.scenes.SceneChange` drawing both kinds of training change."""
+    change = changes.scene_change() if changes is not None else SceneChange()
+    if camera is None:
+        return change
+    return replace(change, exemplar_image=camera.image, search_image=camera.image)
+
+
+@dataclass(frozen=True)
 class Condition:
     """One row of the robustness table.
 

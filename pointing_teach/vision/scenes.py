@@ -117,13 +117,14 @@ class SceneChange:
     """What a pair draws differently from the fixed scenes (``evaluate --robustness``).
 
     ``search_target`` changes the search scene's target sprite (in an absent scene, each object
-    it holds instead), ``exemplar_target`` the exemplar's target sprite and ``search_image``
-    the whole search image once drawn. The default changes nothing.
+    it holds instead), ``exemplar_target`` the exemplar's target sprite, ``search_image`` and
+    ``exemplar_image`` the whole images once drawn. The default changes nothing.
     """
 
     search_target: Optional[SpriteChange] = None
     exemplar_target: Optional[SpriteChange] = None
     search_image: Optional[SpriteChange] = None
+    exemplar_image: Optional[SpriteChange] = None
 
 
 def changed(change: Optional[SpriteChange], values: np.ndarray,
@@ -416,6 +417,7 @@ class SceneGenerator:
             paste_sprite(image, rgba, box_centre(box))
         paste_sprite(image, target_rgba, box_centre(target_box))
         paste_sprite(image, hand_rgba, hand_centre)
+        image = changed(change.exemplar_image, image, change_rng)
         return image, target_index, target_look, target_box, tip_xy, angle, hand_box
 
     def search(self, rng: np.random.Generator, target_index: int, target_look: Optional[Look],

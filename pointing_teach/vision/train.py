@@ -43,7 +43,9 @@ presence and hand thresholds are calibrated anew on training pairs, as after any
 network written is ``--blend`` of the fine-tuned one and the rest the start's, weight by weight
 (:func:`blend_networks`); ``checkpoint.pt`` keeps the fine-tuned one.
 ``--changed-share S`` draws the search objects of that share of the training pairs turned,
-rescaled, relit and blurred (:class:`~.conditions.TrainingChanges`).
+rescaled, relit and blurred (:class:`~.conditions.TrainingChanges`); ``--camera-share S``
+shows that share of the exemplars and search images through a webcam's light and sensor
+(:class:`~.conditions.CameraChanges`).
 ``--objects``, ``--hands`` and ``--backdrops`` draw ``--own-share`` of the pairs from the user's
 images (:class:`~.data.MixedGenerator`); the thresholds are then calibrated on that mix.
 ``--device`` picks the device (:mod:`.devices`). Under ``torchrun --nproc-per-node N`` the run
@@ -68,7 +70,7 @@ import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel
 
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.conditions import TrainingChanges
+from pointing_teach.vision.conditions import CameraChanges, scene_change, TrainingChanges
 from pointing_teach.vision.data import (add_own_image_arguments, Batch, collate, font_generator,
                                         is_present, MixedGenerator, own_generator, own_images,
                                         OwnImages, VALIDATION_SEED)
@@ -82,7 +84,7 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres,
                                          STRIDE)
 from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Progress,
                                            TensorBoardLog, TRAIN_TOOLS)
-from pointing_teach.vision.scenes import Recolouring, SceneChange, SceneConfig, SceneGenerator
+from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
 from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
 from pointing_teach.vision.weights_io import (load_weights, rule_record, save_weights,
                                               scene_from_dict, SHIPPED, WeightsError)
@@ -175,6 +177,9 @@ class TrainConfig:
     # The search objects turned, rescaled, relit and blurred in a share of the training pairs
     # (conditions.TrainingChanges, docs/vision.md "Training for robustness"); None: as drawn.
     changes: Optional[TrainingChanges] = None
+    # A webcam's light drift, vignetting and noise on a share of the training images
+    # (conditions.CameraChanges, docs/vision.md "The camera in training"); None: as drawn.
+    camera: Optional[CameraChanges] = None
 
     def __post_init__(self) -> None:
         """Refuse a finder phase longer than the run (a fine-tune may be all finder phase)."""
@@ -221,13 +226,13 @@ def step_batch(phases: List[Tuple[int, SceneGenerator]], config: TrainConfig,
     """Return this rank's shard of the batch of ``step``, from its phase's scenes.
 
     The global batch is pairs step * batch_size onwards; rank r of W takes the r-th of W
-    equal shards, so the ranks together draw what one process would. ``config.changes``
-    alters them as :class:`~.conditions.TrainingChanges` says.
+    equal shards, so the ranks together draw what one process would. ``config.changes`` and
+    ``config.camera`` alter them (:class:`~.conditions.TrainingChanges`, ``CameraChanges``).
     """
     offset, size = ranks.shard(config.batch_size)
     first = step * config.batch_size + offset
     source = next(g for end, g in phases if step < end)
-    change = config.changes.scene_change() if config.changes else SceneChange()
+    change = scene_change(config.changes, config.camera)
     return collate([source.pair(config.seed, i, is_present(i, config.absent_every), change)
                     for i in range(first, first + size)])
 
@@ -668,6 +673,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='share of training search objects drawn turned, rescaled, relit '
                              'and blurred against the exemplar, 0 for none (default '
                              '%(default)s; docs/vision.md, "Training for robustness")')
+    parser.add_argument('--camera-share', type=float, default=0.0,
+                        help="share of training images seen through a webcam's light drift, "
+                             'vignetting and sensor noise, 0 for none (default %(default)s; '
+                             'docs/vision.md, "The camera in training")')
     parser.add_argument('--views', type=int, default=SHIPPED_VIEWS,
                         help='mirrored views the weights file asks for at inference, 1-4; the '
                              'presence threshold is calibrated for them (default %(default)s)')
@@ -803,11 +812,12 @@ def train_config_from_args(args: argparse.Namespace) -> TrainConfig:
     schedule = dict(finder_lr=lr, warmup_steps=FINE_TUNE_WARMUP_STEPS,
                     finder_warmup_steps=FINE_TUNE_WARMUP_STEPS) if fine_tune else {}
     changes = TrainingChanges(share=args.changed_share) if args.changed_share > 0 else None
+    camera = CameraChanges(share=args.camera_share) if args.camera_share > 0 else None
     return TrainConfig(steps=steps, batch_size=args.batch_size, lr=lr, seed=args.seed,
                        threads=args.threads, workers=args.workers,
                        curriculum=chosen(given_curriculum, defaults.curriculum, FINAL_PHASE),
                        finder_steps=chosen(args.finder_steps, defaults.finder_steps, steps),
-                       changes=changes, **schedule)
+                       changes=changes, camera=camera, **schedule)
 
 
 def blend_networks(start: Dict[str, torch.Tensor], tuned: Dict[str, torch.Tensor],
@@ -875,10 +885,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.blend is not None and not 0.0 < args.blend <= 1.0:
         sys.stderr.write('train: error: --blend must be in (0, 1], not %g\n' % args.blend)
         return 1
-    if not 0.0 <= args.changed_share <= 1.0:
-        sys.stderr.write('train: error: --changed-share must be in [0, 1], not %g\n'
-                         % args.changed_share)
-        return 1
+    for flag in ('changed_share', 'camera_share'):
+        if not 0.0 <= getattr(args, flag) <= 1.0:
+            sys.stderr.write('train: error: --%s must be in [0, 1], not %g\n'
+                             % (flag.replace('_', '-'), getattr(args, flag)))
+            return 1
     try:
         check_views(args.views)
     except ValueError as error:
