@@ -14,6 +14,7 @@
 
 """The robustness conditions: each transform, the scenes they change, ``evaluate --robustness``."""
 
+import inspect
 import json
 
 import cv2
@@ -169,6 +170,17 @@ def test_a_camera_changes_the_light_and_adds_noise_within_its_bounds() -> None:
     assert CameraChanges(share=0.0).image(grey, rng) is grey
     with pytest.raises(ValueError, match='share must be in'):
         CameraChanges(share=1.5)
+
+
+def test_a_trained_camera_draws_the_realistic_worlds_light_and_sensor() -> None:
+    # Written out, as the vision package does not import the simulator: kept equal here.
+    from pointing_teach.sim.world import Realism, SimWorld
+    camera, world = CameraChanges(), Realism()
+    assert (camera.exposure_drift, camera.white_balance_drift, camera.vignetting,
+            camera.shot_noise) == (world.exposure_drift, world.white_balance_drift,
+                                   world.vignetting, world.shot_noise)
+    noise = inspect.signature(SimWorld).parameters['noise_sigma'].default
+    assert camera.noise_sigma == noise
 
 
 def test_camera_changes_see_both_images_of_a_pair_and_keep_its_labels() -> None:
