@@ -58,14 +58,20 @@ def test_the_reliability_that_receives_every_publisher():
 def test_the_subscription_takes_the_publishers_reliability(node, spin_until, publisher,
                                                            expected):
     latest = LatestImage(node)
+    # No subscription at a guessed reliability to replace later: a node whose subscription
+    # was replaced while frames arrived blocked in take_message for good (latest_image.py).
+    assert latest.subscription is None and latest.reliability is None
+    with pytest.raises(NoImage, match='no publisher of it is visible'):
+        latest.get(1.0)
     camera = node.create_publisher(Image, 'image_raw', _qos(publisher))
     assert spin_until(lambda: latest.reliability == expected, timeout=10.0)
+    first = latest.subscription
     frame = array_to_image(np.zeros((48, 64, 3), np.uint8), 'rgb8')
     for _ in range(50):
         camera.publish(frame)
         if spin_until(lambda: latest.frames_received > 0, timeout=0.2):
             break
-    assert latest.frames_received > 0
+    assert latest.frames_received > 0 and latest.subscription is first
 
 
 def test_a_best_effort_publisher_joining_makes_the_subscription_best_effort(node, spin_until):

@@ -18,8 +18,13 @@ The subscription takes the reliability of the topic's publishers, as ``ros2 topi
 (ros2cli's QoS adaptation): reliable when every publisher is reliable, best effort otherwise.
 A best-effort subscription would match a reliable publisher too, but then the middleware never
 repeats a lost fragment: a large frame whose fragment is dropped is lost, and a very large one
-(5000x5000) never arrives at all. The publishers are looked at again every
-``MATCH_PERIOD_S``, so a camera started (or restarted with other QoS) later is matched too.
+(5000x5000) never arrives at all. The publishers are looked at every ``MATCH_PERIOD_S``, so a
+camera started (or restarted with other QoS) later is matched too.
+
+The subscription is made only once a publisher is known, not beforehand at a guessed
+reliability: replacing a subscription that frames already reach, right after a node started,
+was followed by the node's spin thread blocking for good inside ``take_message`` (with the GIL
+held) in about 1 of 20 starts of the cell's processes on a loaded machine.
 """
 
 import threading
@@ -69,12 +74,12 @@ def to_rgb(msg: Image) -> np.ndarray:
     return array.copy() if code is None else cv2.cvtColor(array, code)
 
 
-MATCH_PERIOD_S = 1.0
+MATCH_PERIOD_S = 0.25  # a graph query: the first frame waits at most this after discovery
 QUEUE_DEPTH = 10  # frames queued while the executor is busy (a third of a second at 30 fps)
 
 
 def matching_reliability(publishers: List[ReliabilityPolicy],
-                         current: ReliabilityPolicy) -> ReliabilityPolicy:
+                         current: Optional[ReliabilityPolicy]) -> Optional[ReliabilityPolicy]:
     """Return the reliability that receives every frame of ``publishers``.
 
     Reliable when all of them are reliable, best effort when any is not (a reliable
@@ -109,15 +114,18 @@ class LatestImage:
         self.frames_received = 0
         self.listeners: List[Callable[[], None]] = []  # called after each new frame
         self.subscription = None
-        self._subscribe(ReliabilityPolicy.BEST_EFFORT if reliability is None else reliability)
-        if reliability is None:
+        self.topic_name = node.resolve_topic_name(topic)
+        self._reliability: Optional[ReliabilityPolicy] = None
+        if reliability is not None:
+            self._subscribe(reliability)
+        else:
             self._match_publishers()
             node.create_timer(MATCH_PERIOD_S, self._match_publishers,
                               callback_group=callback_group)
 
     @property
-    def reliability(self) -> ReliabilityPolicy:
-        """The reliability the subscription has now."""
+    def reliability(self) -> Optional[ReliabilityPolicy]:
+        """The reliability the subscription has now (None before a publisher is known)."""
         return self._reliability
 
     def _subscribe(self, reliability: ReliabilityPolicy) -> None:
@@ -134,13 +142,13 @@ class LatestImage:
 
     def _publisher_policies(self) -> List[ReliabilityPolicy]:
         return [info.qos_profile.reliability for info in
-                self._node.get_publishers_info_by_topic(self.subscription.topic_name)]
+                self._node.get_publishers_info_by_topic(self.topic_name)]
 
     def _match_publishers(self) -> None:
         wanted = matching_reliability(self._publisher_policies(), self._reliability)
-        if wanted != self._reliability:
+        if wanted is not None and wanted != self._reliability:
             self._node.get_logger().info('%s: subscribing %s, as its publishers publish' % (
-                self.subscription.topic_name, _policy_name(wanted)))
+                self.topic_name, _policy_name(wanted)))
             self._subscribe(wanted)
 
     def _store(self, msg: Image) -> None:
@@ -161,6 +169,8 @@ class LatestImage:
         """
         taken, newest = 0, None
         subscription = self.subscription
+        if subscription is None:
+            return 0
         with subscription.handle:
             while True:
                 pending = subscription.handle.take_message(Image, False)
@@ -193,7 +203,7 @@ class LatestImage:
         """
         with self._lock:
             msg, received = self._msg, self._received
-        topic = self.subscription.topic_name
+        topic = self.topic_name
         if msg is None:
             raise NoImage('no image received on %s yet: %s' % (topic, self._diagnosis()))
         age = (self._node.get_clock().now() - received).nanoseconds * 1e-9

@@ -129,7 +129,7 @@ class ModelNode(GuardedNode):
             check_image(image.rgb)
         except ImageTooSmall as error:
             raise NoImage('the latest image on %s cannot be used: %s; publish larger frames'
-                          % (self.latest.subscription.topic_name, error)) from None
+                          % (self.latest.topic_name, error)) from None
         return image
 
     def view_of(self, image: np.ndarray) -> View:
