@@ -124,7 +124,8 @@ class StallWatchdog:
     the process, the signal handlers included: the node then neither answers nor exits, and
     says nothing. It happened a few times in a hundred runs of the test that starts the cell's
     nodes as processes, in the localizer and in the finder, each time inside rclpy's
-    ``take_message`` (which keeps the GIL across the rmw's locks: ros2/rclpy#1722, #1025).
+    ``take_message`` (which keeps the GIL across the rmw's locks: ros2/rclpy#1722, #1025),
+    each time just after ``LatestImage`` had replaced its subscription, which it no longer does.
     faulthandler's timer thread needs no GIL; a Python thread re-arms it ten times per limit, so it
     fires only when that thread could not run for ``limit_s``. It then writes "Timeout" and the
     stacks to stderr and exits with status 1, so that the user sees why and a supervisor (launch's
