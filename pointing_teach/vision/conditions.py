@@ -217,7 +217,8 @@ class CameraChanges:
     +-``exposure_drift`` and +-``white_balance_drift``, vignetting up to ``vignetting`` about a
     centre anywhere in the image (the model's view is a crop of the frame), and sensor noise of
     ``noise_sigma`` grey levels plus up to ``shot_noise`` * sqrt(level). The defaults are the
-    simulated realistic world's (``sim.world.Realism``); its hand test met them untrained.
+    simulated realistic world's (``sim.world.Realism``), whose frames the shipped network never
+    met in training.
     """
 
     share: float = 0.5

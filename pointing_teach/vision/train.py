@@ -115,7 +115,8 @@ FINE_TUNE_LR = 2e-4
 FINE_TUNE_WARMUP_STEPS = 50
 # The fine-tuned network's share in the one ``--init`` writes. Chosen on validation hands of a
 # new style: it kept the font's figures, which the fine-tune alone lost, and learned the new
-# hands as well (docs/own_data.md, "Blending").
+# hands as well; on the held-out test hands it learned them 2 points less (docs/own_data.md,
+# "Blending").
 FINE_TUNE_BLEND = 0.5
 FINAL_PHASE = ((0, (0, 0)), (0, (1, 1)))  # both early phases end before step 0
 BASELINES = {
