@@ -141,6 +141,8 @@ def test_calibrate_teach_find_pick_stop_rename_forget(page, cell):
     page.click('#stop')
     page.wait_for_function('[...document.querySelectorAll("#log li")].some((item) => '
                            '/pick: .*stop/.test(item.textContent))', timeout=ANSWER_TIMEOUT_MS)
+    # The stop's own answer may come a few ms after the pick's, which it cut short.
+    page.wait_for_function('consoleStats.stop.length > 0', timeout=ANSWER_TIMEOUT_MS)
     assert page.evaluate('consoleStats.stop[0].success')
     assert not cell.emulator.busy
     log = page.inner_text('#log')

@@ -42,12 +42,18 @@ def test_an_unknown_name_is_refused_with_what_to_do(capsys):
 def test_ctrl_c_while_the_finder_imports_torch_exits_130_quietly(tmp_path):
     env = dict(os.environ, ROS_HOME=str(tmp_path))
     script = pathlib.Path(sys.executable).with_name('finder')
+    # As from a terminal: a shell without job control starts its background jobs with SIGINT
+    # ignored, and Python keeps it so until rclpy installs its handlers (after the imports).
     process = subprocess.Popen([str(script)], env=env, stdout=subprocess.PIPE,
-                               stderr=subprocess.STDOUT, text=True)
-    # torch alone takes seconds to import, so 0.5 s in, the finder is still importing.
-    time.sleep(0.5)
-    process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=30)
+                               stderr=subprocess.STDOUT, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        # torch alone takes seconds to import, so 0.5 s in, the finder is still importing.
+        time.sleep(0.5)
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=30)
+    finally:
+        process.kill()  # a finder left running would answer the next tests' services
     assert process.returncode == executables.INTERRUPTED, output
     assert 'Traceback' not in output and 'KeyboardInterrupt' not in output
 
