@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 import torch
 
+from pointing_teach.sim.world import Realism, SimWorld
 from pointing_teach.vision import evaluate
 from pointing_teach.vision.conditions import (blurred, CameraChanges, conditions, contrasted,
                                               everything_at_once, jpeg_compressed, noisy, relit,
@@ -174,7 +175,6 @@ def test_a_camera_changes_the_light_and_adds_noise_within_its_bounds() -> None:
 
 def test_a_trained_camera_draws_the_realistic_worlds_light_and_sensor() -> None:
     # Written out, as the vision package does not import the simulator: kept equal here.
-    from pointing_teach.sim.world import Realism, SimWorld
     camera, world = CameraChanges(), Realism()
     assert (camera.exposure_drift, camera.white_balance_drift, camera.vignetting,
             camera.shot_noise) == (world.exposure_drift, world.white_balance_drift,
