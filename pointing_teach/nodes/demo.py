@@ -47,7 +47,8 @@ from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
                                           StallWatchdog, StartupError)
-from pointing_teach.nodes.trigger_client import call_trigger, READY_TIMEOUT_S, ShutDown
+from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
+                                                 shutdown_raises_shut_down)
 
 SERVICE_TIMEOUT_S = 120.0
 
@@ -318,16 +319,18 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
     rclpy.init(args=[])
     demo = None
     try:
-        demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world,
-                    args.track)
-        calibration = demo.calibrate()
-        progress(calibration)
-        print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
-                     'pick mm', 'teach s', 'find s', 'pick s', 'turn', 'light', 'track'))
-        rounds = []
-        for index in range(1, args.rounds + 1):
-            rounds.append(demo.run_round(index))
-            _print_row(rounds[-1])
+        # Beyond the service calls, a round reads topics and sets parameters over rcl too.
+        with shutdown_raises_shut_down(rclpy.get_default_context(), 'running the demo'):
+            demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world,
+                        args.track)
+            calibration = demo.calibrate()
+            progress(calibration)
+            print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
+                         'pick mm', 'teach s', 'find s', 'pick s', 'turn', 'light', 'track'))
+            rounds = []
+            for index in range(1, args.rounds + 1):
+                rounds.append(demo.run_round(index))
+                _print_row(rounds[-1])
     finally:
         if demo is not None:
             demo.close()

@@ -14,10 +14,13 @@
 
 """One bounded call of a cell's Trigger or SetBool service, from a client node spun elsewhere."""
 
+import contextlib
 import threading
 import time
-from typing import Callable, Optional, Tuple
+from typing import Callable, Iterator, Optional, Tuple
 
+from rclpy.context import Context
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,6 +36,23 @@ class ShutDown(RuntimeError):
         super().__init__('interrupted while %s: ROS was shut down (Ctrl-C or SIGTERM)' % doing)
 
 
+@contextlib.contextmanager
+def shutdown_raises_shut_down(context: Context, doing: str) -> Iterator[None]:
+    """Turn the middleware's error on a context shut down mid-call into :class:`ShutDown`.
+
+    A signal shuts the context down from rclpy's handler, between any two lines of the
+    caller: a call into rcl that follows a ``context.ok()`` check by a microsecond raises
+    RCLError ("rcl node's context is invalid"), which is the same shutdown, not a failure
+    (1 in 80 SIGTERMs to the demo mid-round met it).
+    """
+    try:
+        yield
+    except rclpy_implementation.RCLError:
+        if context.ok():
+            raise
+        raise ShutDown(doing) from None
+
+
 def call_trigger(node: Node, name: str, data: Optional[bool] = None,
                  timeout_s: float = 60.0) -> Tuple[object, float]:
     """Call service ``name`` (Trigger, or SetBool with ``data``); return (response, seconds).
@@ -45,23 +65,24 @@ def call_trigger(node: Node, name: str, data: Optional[bool] = None,
     if not node.context.ok():
         raise ShutDown('calling ' + name)
     kind = Trigger if data is None else SetBool
-    client = node.create_client(kind, name)
-    try:
-        if not _wait(lambda: client.service_is_ready(), READY_TIMEOUT_S, node, name):
-            raise RuntimeError('service %s is not available' % name)
-        request = kind.Request()
-        if data is not None:
-            request.data = data
-        start = time.perf_counter()
-        future = client.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        # The event's own wait is the pause, so the answer is seen the moment it arrives.
-        if not _wait(lambda: done.wait(POLL_S), timeout_s, node, name, pause_s=0.0):
-            raise RuntimeError('%s gave no answer within %.0f s' % (name, timeout_s))
-        return future.result(), time.perf_counter() - start
-    finally:
-        node.destroy_client(client)
+    with shutdown_raises_shut_down(node.context, 'calling ' + name):
+        client = node.create_client(kind, name)
+        try:
+            if not _wait(lambda: client.service_is_ready(), READY_TIMEOUT_S, node, name):
+                raise RuntimeError('service %s is not available' % name)
+            request = kind.Request()
+            if data is not None:
+                request.data = data
+            start = time.perf_counter()
+            future = client.call_async(request)
+            done = threading.Event()
+            future.add_done_callback(lambda _: done.set())
+            # The event's own wait is the pause, so the answer is seen the moment it arrives.
+            if not _wait(lambda: done.wait(POLL_S), timeout_s, node, name, pause_s=0.0):
+                raise RuntimeError('%s gave no answer within %.0f s' % (name, timeout_s))
+            return future.result(), time.perf_counter() - start
+        finally:
+            node.destroy_client(client)
 
 
 def _wait(condition: Callable[[], bool], timeout_s: float, node: Node, name: str,
