@@ -43,7 +43,7 @@ def shutdown_raises_shut_down(context: Context, doing: str) -> Iterator[None]:
     A signal shuts the context down from rclpy's handler, between any two lines of the
     caller: a call into rcl that follows a ``context.ok()`` check by a microsecond raises
     RCLError ("rcl node's context is invalid"), which is the same shutdown, not a failure
-    (1 in 80 SIGTERMs to the demo mid-round met it).
+    (a SIGTERM to the demo mid-round met it once in CI, and the demo exited 1, not 130).
     """
     try:
         yield
