@@ -367,6 +367,22 @@ def test_the_hand_threshold_parameter_overrides_the_weights_files(
     assert cell.call('teach_object').success
 
 
+def test_a_teach_with_its_attention_off_the_object_is_refused_and_nothing_stored(
+        cell, scene, tmp_path):
+    cell.show(scene)
+    assert cell.localizer.get_parameter('max_attention_elsewhere').value == 1.0
+    cell.localizer.set_parameters([Parameter('max_attention_elsewhere', value=0.0)])
+    refused = cell.call('teach_object')
+    assert not refused.success
+    assert refused.message.startswith('the hand points between objects: ')
+    assert '(at most 0 %): point again, straight at the object' in refused.message
+    assert not (tmp_path / 'objects').exists() or not list((tmp_path / 'objects').iterdir())
+    assert cell.spin_until(lambda: cell.received['localizer/attention'], timeout=5.0)
+    assert not cell.received['taught_object']
+    cell.localizer.set_parameters([Parameter('max_attention_elsewhere', value=1.0)])
+    assert cell.call('teach_object').success
+
+
 def test_not_found_prints_confidence_and_threshold_apart(cell, scene):
     cell.show(scene)
     assert cell.call('teach_object').success

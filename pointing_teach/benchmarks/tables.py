@@ -38,6 +38,7 @@ import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
+from pointing_teach.nodes.localizer_node import NO_SPLIT_TEST
 from pointing_teach.relight import frame_light, relit
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
@@ -63,7 +64,9 @@ class TableRound:
     size_mm: float
     hand_score: float
     no_hand_score: float
-    taught: bool
+    hand_seen: bool
+    attention_elsewhere: float
+    taught: bool  # the hand seen, and the attention not split between objects
     teach_error_mm: float
     found: bool
     confidence: float
@@ -77,7 +80,7 @@ class TableRound:
 
 
 def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
-              match_light: bool) -> TableRound:
+              match_light: bool, max_elsewhere: float = NO_SPLIT_TEST) -> TableRound:
     """Point, teach, shuffle, find in ``world``; return what the round measured."""
     target = _point(world)
     frame = world.render()
@@ -92,6 +95,8 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
     result = model.find(view.warp(frame), taught.feature)
     size_mm = next(o.size_mm for o in world.objects() if o.name == target)
     return TableRound(seed, target, size_mm, taught.hand_score, no_hand, taught.hand_seen,
+                      taught.attention_elsewhere,
+                      taught.hand_seen and taught.attention_elsewhere <= max_elsewhere,
                       teach_error, result.found, result.confidence,
                       _error_mm(view, result.pixel, world.position_mm(target)),
                       world.light.exposure / teach_exposure)
@@ -116,7 +121,8 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
     """Return the shares (%) and the position errors (mm) over ``rounds``.
 
     ``no_hand_refused`` is the share of the search scenes (no hand in them) whose hand score is
-    below ``hand_threshold`` (nan without one).
+    below ``hand_threshold`` (nan without one); ``split_refused`` the share of the teaches with
+    the hand seen that were refused for attention split between objects.
     """
     def share(flags) -> float:
         flags = list(flags)
@@ -128,7 +134,8 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
     errors = [r.position_error_mm for r in rounds if r.taught and r.found]
     return {
         'rounds': len(rounds),
-        'hand_accepted': share(r.taught for r in rounds),
+        'hand_accepted': share(r.hand_seen for r in rounds),
+        'split_refused': share(not r.taught for r in rounds if r.hand_seen),
         'no_hand_refused': (math.nan if hand_threshold is None else
                             share(r.no_hand_score < hand_threshold for r in rounds)),
         'taught_on_target': share(on_target(r) for r in rounds),
@@ -159,6 +166,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='round i draws the world of seed 1000 seed + i')
     parser.add_argument('--no-match-light', dest='match_light', action='store_false',
                         help="turn the finder's match_light off")
+    parser.add_argument('--max-attention-elsewhere', type=float,
+                        default=NO_SPLIT_TEST,
+                        help="the localizer's parameter of that name: teach refuses more of "
+                             'its attention off the object found (default: %(default)s, '
+                             'never, as the localizer)')
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
                         help='the finder rule of this many turns (default: %(default)s, as the '
@@ -175,6 +187,10 @@ def run(args: argparse.Namespace) -> int:
     if args.rounds < 1:
         sys.stderr.write('benchmark tables: error: --rounds must be at least 1\n')
         return 2
+    if not 0.0 <= args.max_attention_elsewhere <= 1.0:
+        sys.stderr.write('benchmark tables: error: --max-attention-elsewhere is a share of the '
+                         'attention, from 0 to 1, not %g\n' % args.max_attention_elsewhere)
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
@@ -189,7 +205,8 @@ def run(args: argparse.Namespace) -> int:
     for index in range(args.rounds):
         seed = 1000 * args.seed + index
         world = SimWorld(objects, hands, seed=seed, camera=camera, realism=realism)
-        rounds.append(run_round(model, view, world, seed, args.match_light))
+        rounds.append(run_round(model, view, world, seed, args.match_light,
+                                args.max_attention_elsewhere))
     figures = summary(rounds, model.hand_threshold)
     first = 1000 * args.seed
     print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %d '
@@ -200,8 +217,10 @@ def run(args: argparse.Namespace) -> int:
     print('hand accepted %.1f %% (threshold %s); search scenes without a hand refused %.1f %%'
           % (figures['hand_accepted'], 'none' if model.hand_threshold is None
              else '%.1f' % model.hand_threshold, figures['no_hand_refused']))
-    print('taught on the target %.1f %%; of those, found %.1f %%'
-          % (figures['taught_on_target'], figures['found_of_taught_on_target']))
+    print('of those, refused for attention split between objects %.1f %% (at most %.2f off '
+          'the object); taught on the target %.1f %% of rounds; of those, found %.1f %%'
+          % (figures['split_refused'], args.max_attention_elsewhere,
+             figures['taught_on_target'], figures['found_of_taught_on_target']))
     print('picked the taught object %.1f %% of rounds; position error when found: median %.2f, '
           'p95 %.2f, max %.2f mm' % (figures['picked'], figures['error_mm_median'],
                                      figures['error_mm_p95'], figures['error_mm_max']))

@@ -33,6 +33,7 @@ import math
 from typing import Callable, List, Optional
 
 from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import FloatingPointRange
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
@@ -45,6 +46,9 @@ from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
 from pointing_teach.relight import frame_light
 
+# Off by default: how far a network spreads its attention is its own (the tests' tiny one puts
+# most of it off the object), and a refused right teach costs a round as a wrong one does.
+NO_SPLIT_TEST = 1.0
 
 PARAMETERS: ParameterTable = {
     'label': ('', 'Id under which the next teach stores the object (empty = object-N)', {}),
@@ -55,6 +59,13 @@ PARAMETERS: ParameterTable = {
                        'it where a noisy camera has hands refused, at the cost of teaching '
                        'from more scenes without one)',
                        {'additional_constraints': 'double; NaN: no hand test'}),
+    'max_attention_elsewhere': (NO_SPLIT_TEST, 'Refuse to teach when more than this share '
+                                'of the attention lies off the object found (the hand points '
+                                'between two objects); 1.0: never refuse; 0.45 for the shipped '
+                                'weights refuses half the teaches on a neighbour and 1 % of '
+                                'the right ones (docs/vision.md)', {
+                                    'floating_point_range': [
+                                        FloatingPointRange(from_value=0.0, to_value=1.0)]}),
     'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
     'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
 }
@@ -105,6 +116,18 @@ class LocalizerNode(ModelNode):
             self.get_logger().info(response.message)
             return response
         pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
+        most = float(self.get_parameter('max_attention_elsewhere').value)
+        if result.attention_elsewhere > most:
+            response.success = False
+            response.message = (
+                'the hand points between objects: %.0f %% of the attention lies off the object '
+                'at pixel (%.1f, %.1f) (at most %.0f %%): point again, straight at the object '
+                'and close to it, and teach again' % (
+                    100 * result.attention_elsewhere, pixel[0], pixel[1], 100 * most))
+            self.get_logger().info(response.message)
+            self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
+                                 image.header)
+            return response
         try:
             # The exemplar as the model saw it: on the table view, at the trained scale.
             taught = self.library.save(

@@ -60,12 +60,15 @@ class TeachResult:
     """What :meth:`PointingModel.teach` saw; maps are (h, w) float32 at feature resolution.
 
     ``confidence`` is the share of the attention x_o* within 1.5 cells (6 px) of ``pixel``;
+    ``attention_elsewhere`` its share farther from ``pixel`` than half the largest trained
+    object, off the object found: on another one the beam also crosses, when it is large;
     ``hand_score`` the hand-presence score (:mod:`.hand`), ``hand_seen`` whether it reaches the
     weights file's ``hand_threshold`` (always True for a file without one).
     """
 
     pixel: Tuple[float, float]
     confidence: float
+    attention_elsewhere: float
     hand_score: float
     hand_seen: bool
     # (views * turns * D + 64 + 3 S^2,) float32: f of each view and turn, colours, pixels
@@ -186,13 +189,15 @@ class PointingModel:
         attention = out['attention'].numpy()
         pixel = out['peak_xy'].numpy()
         xs, ys = (centres.numpy() for centres in cell_centres(*attention.shape))
-        near = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1]) <= \
-            CONFIDENCE_RADIUS_CELLS * STRIDE
+        distance = np.hypot(xs[None, :] - pixel[0], ys[:, None] - pixel[1])
+        near = distance <= CONFIDENCE_RADIUS_CELLS * STRIDE
+        elsewhere = distance > self.scene.object_size_px[1] / 2
         hand = out['hand_xy'].numpy()
         hand_score = float(out['hand_peak'])
         return TeachResult(
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
+            attention_elsewhere=float(np.clip(attention[elsewhere].sum(), 0.0, 1.0)),
             hand_score=hand_score,
             hand_seen=self.hand_threshold is None or hand_score >= self.hand_threshold,
             feature=torch.cat([out['feature'], out['colour'], out['patch'].flatten()]
