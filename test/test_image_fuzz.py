@@ -24,7 +24,9 @@ seconds; a few are full frames.
 import time
 
 import numpy as np
+import pytest
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
@@ -83,6 +85,24 @@ def consistent_image(rng: np.random.Generator) -> Image:
     return msg
 
 
+@pytest.fixture
+def executor(ros_context):
+    """A single-threaded executor, each callback run inside spin_once.
+
+    The shared fixture's MultiThreadedExecutor spends about 100 ms of Python a message on its
+    wait set and its futures when spun in short steps (the 2,000 messages took 220-300 s, near
+    the suite's 300 s limit, against 6 s here); what the fuzz tests is the nodes' callbacks.
+    """
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        yield executor
+    finally:
+        nodes = list(executor.get_nodes())
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+
+
 def test_random_images_never_bring_the_nodes_down(ros_context, executor, tiny_model, tmp_path):
     library = Parameter('library_dir', value=str(tmp_path / 'objects'))
     localizer = LocalizerNode(model=tiny_model, context=ros_context,
@@ -100,7 +120,6 @@ def test_random_images_never_bring_the_nodes_down(ros_context, executor, tiny_mo
                 for name in ('teach_object', 'find_object', 'calibrate')}
 
     def wait(condition, timeout: float) -> bool:
-        # Short spins: a callback handed to the executor's pool finishes after spin_once returns.
         deadline = time.monotonic() + timeout
         while not condition():
             if time.monotonic() > deadline:
