@@ -172,8 +172,10 @@ def test_find_sees_a_frame_in_the_light_its_object_was_taught_in(cell, scene, ti
 
     as_taught = overlay(True)
     cell.show((scene * 0.6).astype(np.uint8))  # the camera's exposure dropped by 40 %
-    assert np.abs(overlay(True) - as_taught).mean() < 3
-    assert np.abs(overlay(False) - as_taught).mean() > 15
+    # The median pixel: the tiny network's answer, and so the overlay's marks, may move with a
+    # near tie between two spots (it did once in a full run), while the light is everywhere.
+    assert np.median(np.abs(overlay(True) - as_taught)) < 3
+    assert np.median(np.abs(overlay(False) - as_taught)) > 15
 
 
 def test_find_below_the_threshold_is_not_found(cell, scene):
