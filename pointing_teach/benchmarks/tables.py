@@ -38,14 +38,13 @@ import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
-from pointing_teach.nodes.localizer_node import NO_SPLIT_TEST
 from pointing_teach.relight import frame_light, relit
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
 from pointing_teach.table_view import TableView, view_scale
 from pointing_teach.vision import assets
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.inference import PointingModel
+from pointing_teach.vision.inference import NO_SPLIT_TEST, PointingModel
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.weights_io import WeightsError
 

@@ -45,10 +45,8 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
 from pointing_teach.relight import frame_light
+from pointing_teach.vision.inference import NO_SPLIT_TEST
 
-# Off by default: how far a network spreads its attention is its own (the tests' tiny one puts
-# most of it off the object), and a refused right teach costs a round as a wrong one does.
-NO_SPLIT_TEST = 1.0
 
 PARAMETERS: ParameterTable = {
     'label': ('', 'Id under which the next teach stores the object (empty = object-N)', {}),

@@ -52,6 +52,10 @@ from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import finder_rule, load_weights, scene_from_dict
 
 CONFIDENCE_RADIUS_CELLS = 1.5
+# The localizer's max_attention_elsewhere that refuses no teach, its default: how far a network
+# spreads its attention is its own (the tests' tiny one puts most of it off the object), and a
+# refused right teach costs a round as a wrong one does (docs/vision.md).
+NO_SPLIT_TEST = 1.0
 COLOUR_DIM = COLOUR_BINS ** 3
 
 
