@@ -18,11 +18,13 @@ Whether the rounds succeed depends on the model (``demo`` and ``evaluate`` measu
 test checks that a round runs every step over ROS and reports what really happened.
 """
 
+import argparse
 import json
 import math
 import os
 import signal
 
+import pytest
 import rclpy
 from running import Running
 
@@ -118,3 +120,32 @@ def test_sigterm_mid_round_stops_the_demo_at_once_without_a_traceback(tmp_path):
         assert demo_process.process.wait(timeout=15.0) == 130, demo_process.output
     output = demo_process.output
     assert 'demo: interrupted while' in output and 'Traceback' not in output
+
+
+def test_a_param_names_a_node_a_parameter_and_a_yaml_value():
+    node, parameter = demo.parse_parameter('localizer:max_attention_elsewhere:=0.45')
+    assert (node, parameter.name) == ('localizer', 'max_attention_elsewhere')
+    assert parameter.value == 0.45
+    assert demo.parse_parameter('finder:object:=cup')[1].value == 'cup'
+    assert demo.parse_parameter('finder:track:=true')[1].value is True
+    for text, says in (('localizer=3', 'is not NODE:NAME:=VALUE'),
+                       ('robot:speed:=1', "the cell has no node 'robot'"),
+                       ('finder:object:=[1, "a"]', 'not a parameter value')):
+        with pytest.raises(argparse.ArgumentTypeError, match=says):
+            demo.parse_parameter(text)
+
+
+def test_a_param_reaches_its_node_and_an_unknown_one_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
+    report_path = tmp_path / 'report.json'
+    # No share of the attention may lie off the object: every teach is refused, by that test.
+    assert demo.main(['--rounds', '1', '--time-scale', '0.05', '--output', str(tmp_path / 'out'),
+                      '--param', 'localizer:max_attention_elsewhere:=0.0',
+                      '--json', str(report_path)]) == 1
+    taught = json.loads(report_path.read_text())['rounds'][0]
+    assert not taught['taught']
+    assert taught['note'].startswith('the hand points between objects: ')
+    assert demo.main(['--rounds', '1', '--output', str(tmp_path / 'out'),
+                      '--param', 'localizer:max_attention_elswhere:=0.4']) == 1
+    assert "error: --param: localizer has no parameter 'max_attention_elswhere'" in \
+        capsys.readouterr().err

@@ -31,18 +31,21 @@ import random
 import sys
 import threading
 import time
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import cv2
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import Image
+import yaml
 
-from pointing_teach.nodes.cell import build_cell, sim_state_overrides, world_parameters, WORLDS
+from pointing_teach.nodes.cell import (build_cell, SIM_NODES, sim_state_overrides,
+                                       world_parameters, WORLDS)
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
@@ -51,6 +54,8 @@ from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, 
                                                  shutdown_raises_shut_down)
 
 SERVICE_TIMEOUT_S = 120.0
+# The demo's cell: the simulated one, without the console.
+CELL_NODES = tuple(name for name in SIM_NODES if name != 'console')
 
 
 @dataclasses.dataclass
@@ -100,7 +105,12 @@ class Demo:
     """The cell plus a client node driving it."""
 
     def __init__(self, output: str, seed: int, time_scale: float,
-                 weights: Optional[str] = None, world: str = 'ideal', track: bool = False):
+                 weights: Optional[str] = None, world: str = 'ideal', track: bool = False,
+                 parameters: Sequence[Tuple[str, Parameter]] = ()):
+        """``parameters`` are (node name, parameter) pairs set last, over the world's.
+
+        Raises StartupError for a parameter its node does not have.
+        """
         self.output = output
         self.track = track
         overrides = sim_state_overrides(os.path.join(output, 'state'))
@@ -111,9 +121,21 @@ class Demo:
         model = [Parameter('weights', value=weights)] if weights else []
         for name in ('localizer', 'finder'):
             overrides[name] = overrides[name] + model
-        for name, parameters in world_parameters(world).items():
-            overrides[name] = overrides[name] + parameters
-        self.nodes = build_cell(overrides=overrides)
+        for name, node_parameters in world_parameters(world).items():
+            overrides[name] = overrides[name] + node_parameters
+        for name, parameter in parameters:
+            overrides[name] = overrides.get(name, []) + [parameter]
+        try:
+            self.nodes = build_cell(overrides=overrides)
+        except ParameterException as error:
+            raise StartupError('--param: %s' % error) from None
+        by_name = {node.get_name(): node for node in self.nodes}
+        for name, parameter in parameters:
+            if not by_name[name].has_parameter(parameter.name):
+                for node in reversed(self.nodes):
+                    node.destroy_node()
+                raise StartupError('--param: %s has no parameter %r (%s --help lists them)'
+                                   % (name, parameter.name, name))
         self.sim = self.nodes[0]
         # The nodes that work on "the latest image": localizer, finder, calibration.
         self.viewers = self.nodes[2:5]
@@ -313,6 +335,26 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
     }
 
 
+def parse_parameter(text: str) -> Tuple[str, Parameter]:
+    """Return (node, parameter) of ``NODE:NAME:=VALUE``, the value read as YAML, as ros2 -p does.
+
+    Raises argparse.ArgumentTypeError naming what is wrong.
+    """
+    node, _, rest = text.partition(':')
+    name, assign, value = rest.partition(':=')
+    if not (node and name and assign):
+        raise argparse.ArgumentTypeError('%r is not NODE:NAME:=VALUE (for example '
+                                         'localizer:max_attention_elsewhere:=0.45)' % text)
+    if node not in CELL_NODES:
+        raise argparse.ArgumentTypeError('%r: the cell has no node %r (it has %s)'
+                                         % (text, node, ', '.join(CELL_NODES)))
+    try:
+        return node, Parameter(name, value=yaml.safe_load(value))
+    except (yaml.YAMLError, TypeError) as error:
+        raise argparse.ArgumentTypeError('%r: the value is not a parameter value (%s)'
+                                         % (text, str(error).splitlines()[0]))
+
+
 def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Dict[str, object]:
     """Run the demo; return the report (the rounds and the summary)."""
     os.makedirs(args.output, exist_ok=True)
@@ -322,7 +364,7 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
         # Beyond the service calls, a round reads topics and sets parameters over rcl too.
         with shutdown_raises_shut_down(rclpy.get_default_context(), 'running the demo'):
             demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world,
-                        args.track)
+                        args.track, args.param)
             calibration = demo.calibrate()
             progress(calibration)
             print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
@@ -352,6 +394,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help="the simulated world (sim_cell's world parameter, default ideal)")
     parser.add_argument('--track', action='store_true',
                         help='turn finder.track on while the arm picks; report its rate in Hz')
+    parser.add_argument('--param', type=parse_parameter, action='append', default=[],
+                        metavar='NODE:NAME:=VALUE',
+                        help="set a node's parameter, over the world's (repeatable), as ros2 "
+                             "run's -p: e.g. localizer:max_attention_elsewhere:=0.45")
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
     args = parser.parse_args(argv)
