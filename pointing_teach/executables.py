@@ -49,6 +49,26 @@ def main(name: Optional[str] = None) -> int:
             print('error: %r is not a pointing_teach executable; reinstall the package '
                   '(pip install -e . or colcon build)' % name, file=sys.stderr)
             return 2
-        return entry.load()()
+        quit_on_interrupt = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        if quit_on_interrupt:
+            signal.signal(signal.SIGINT, _exit_interrupted)
+        try:
+            run = entry.load()
+        finally:
+            if quit_on_interrupt:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
+        return run()
     except KeyboardInterrupt:
         return INTERRUPTED
+
+
+def _exit_interrupted(signum: int, frame: object) -> None:
+    """End the process at once with status 130: a Ctrl-C while the imports run.
+
+    A KeyboardInterrupt raised there can surface inside an extension module's C++ (pybind11
+    checks for signals while it builds a module) that cannot pass it on: "terminate called
+    after throwing an instance of 'pybind11::error_already_set'", and the process aborts
+    (a Ctrl-C half a second after the finder started met it once in CI). Nothing has
+    started yet that would need stopping.
+    """
+    os._exit(INTERRUPTED)
