@@ -95,7 +95,7 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
     size_mm = next(o.size_mm for o in world.objects() if o.name == target)
     return TableRound(seed, target, size_mm, taught.hand_score, no_hand, taught.hand_seen,
                       taught.attention_elsewhere,
-                      taught.hand_seen and taught.attention_elsewhere <= max_elsewhere,
+                      taught.hand_seen and not taught.split(max_elsewhere),
                       teach_error, result.found, result.confidence,
                       _error_mm(view, result.pixel, world.position_mm(target)),
                       world.light.exposure / teach_exposure)

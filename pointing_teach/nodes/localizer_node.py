@@ -115,7 +115,7 @@ class LocalizerNode(ModelNode):
             return response
         pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
         most = float(self.get_parameter('max_attention_elsewhere').value)
-        if result.attention_elsewhere > most:
+        if result.split(most):
             response.success = False
             response.message = (
                 'the hand points between objects: %.0f %% of the attention lies off the object '

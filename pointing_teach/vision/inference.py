@@ -83,6 +83,10 @@ class TeachResult:
     modulation: np.ndarray  # x_m of the image itself (view 0)
     objectness: np.ndarray  # x_o of view 0
 
+    def split(self, most_elsewhere: float) -> bool:
+        """Whether more than ``most_elsewhere`` of the attention lies off the object found."""
+        return self.attention_elsewhere > most_elsewhere
+
 
 @dataclass(frozen=True)
 class FindResult:
