@@ -9,6 +9,7 @@ finder:
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects, shared with the localizer
     object: ''               # id to find; empty: the most recently taught object
     match_light: true        # scale frames to the light the object was taught in (exposure drift)
+    centre_on_object: true   # answer the middle of the object's pixels, not the model's peak on it
     track: false             # true: find the object in every new frame, publish object_pixel
     track_window_px: 158     # tracking searches this window around where the object was
     track_window_views: 1    # with this many of the model's mirrored views (fewer: faster)

@@ -29,6 +29,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
+from pointing_teach.object_centre import centre_or_peak
 from pointing_teach.table_view import RawView, Region, TableView
 from pointing_teach.vision.inference import FindResult, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
@@ -45,11 +46,12 @@ View = Union[TableView, RawView]
 class TrackStep:
     """What one frame gave.
 
-    ``pixel`` is the answer in camera pixels (where the object is if ``found``), ``view_pixel``
-    the same in view pixels; ``searched`` the image the model looked at (the window or the
-    whole view) and ``region`` where it lies in the view; ``result`` is in ``searched``'s
-    pixels. ``event`` is 'found' when the object is found after not being tracked, 'lost' when
-    a tracked object is found nowhere in the view, else ''.
+    ``pixel`` is the answer in camera pixels (where the object is if ``found``: its middle, or the
+    model's peak, as the tracker's ``centre`` says), ``view_pixel`` the same in view pixels;
+    ``searched`` the image the model looked at (the window or the whole view) and ``region`` where
+    it lies in the view; ``result`` (the peak) is in ``searched``'s pixels. ``event`` is 'found'
+    when the object is found after not being tracked, 'lost' when a tracked object is found nowhere
+    in the view, else ''.
     """
 
     found: bool
@@ -72,11 +74,12 @@ class Tracker:
 
     def __init__(self, model: PointingModel, window_px: int = DEFAULT_WINDOW_PX,
                  full_search_s: float = DEFAULT_FULL_SEARCH_S, background: bool = True,
-                 window_views: int = DEFAULT_WINDOW_VIEWS) -> None:
+                 window_views: int = DEFAULT_WINDOW_VIEWS, centre: bool = True) -> None:
         """Track with ``model``; ``window_px`` is the window's side in view pixels.
 
         Windows are searched with ``window_views`` of the model's mirrored views (at most its
-        own).
+        own). With ``centre`` the answer is the middle of the object's pixels about the model's
+        peak (:mod:`pointing_teach.object_centre`), else the peak.
         """
         self.model = model
         self.window_views = min(int(window_views), model.views)
@@ -84,6 +87,7 @@ class Tracker:
                               if self.window_views < model.views else model)
         self.window_px = max(RECEPTIVE_FIELD, int(window_px))
         self.full_search_s = float(full_search_s)
+        self.centre = centre
         self._worker = ThreadPoolExecutor(1, 'whole-view') if background else None
         self._check: Optional[Tuple[Future, float]] = None
         self.checks = 0  # periodic whole-view checks made, and how many moved the track
@@ -171,7 +175,9 @@ class Tracker:
                 searched, self.model.feature_for_views(feature, self.window_views))
         else:
             result = self.model.find(searched, feature)
-        in_view = (result.pixel[0] + region[0], result.pixel[1] + region[1])
+        answer = (centre_or_peak(searched, result.pixel, self.model.scene.object_size_px[1])
+                  if self.centre else result.pixel)
+        in_view = (answer[0] + region[0], answer[1] + region[1])
         pixel = view.view_to_image([in_view])[0]
         return TrackStep(result.confidence >= threshold, (float(pixel[0]), float(pixel[1])),
                          in_view, result.confidence, False, '', searched, region, result)

@@ -105,7 +105,7 @@ def test_a_whole_view_check_that_finds_the_object_elsewhere_moves_the_track():
             image[y, x] = value
         return image
 
-    tracker = Tracker(BrightestPixel(), window_px=60, full_search_s=0.5)
+    tracker = Tracker(BrightestPixel(), window_px=60, full_search_s=0.5, centre=False)
     view = RawView((400, 300))
     try:
         first = tracker.step(frame(((50, 50), 200)), None, view, 0.5, 0.0)

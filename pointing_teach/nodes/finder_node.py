@@ -45,6 +45,7 @@ from pointing_teach.nodes.latest_image import NoImage, StampedImage
 from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
+from pointing_teach.object_centre import centre_or_peak
 from pointing_teach.overlays import draw_find_overlay
 from pointing_teach.relight import relit
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
@@ -62,6 +63,9 @@ PARAMETERS: ParameterTable = {
     'match_light': (True, "Scale each frame's colour channels to the light the object was "
                     'taught in (automatic exposure and white balance drift between scenes)',
                     {}),
+    'centre_on_object': (True, "Answer the middle of the object's pixels about the model's "
+                         'peak (told from the table around it), where the arm should go; '
+                         'false: the peak, the part that matches the taught feature best', {}),
     'track': (False, 'Find the object in every new frame and publish object_pixel', {}),
     'track_window_px': (DEFAULT_WINDOW_PX, 'While tracking, the side of the window searched '
                         'around where the object was, in pixels of the view the model sees',
@@ -161,7 +165,9 @@ class FinderNode(ModelNode):
         view = self.view_of(image.rgb)
         seen = view.warp(self._in_taught_light(target, image.rgb))
         result = self.model.find(seen, target.feature)
-        pixel = view.view_to_image([result.pixel])[0]
+        answer = (centre_or_peak(seen, result.pixel, self.model.scene.object_size_px[1])
+                  if self.get_parameter('centre_on_object').value else result.pixel)
+        pixel = view.view_to_image([answer])[0]
         threshold = self.threshold
         found = result.confidence >= threshold
         if found:
@@ -216,6 +222,7 @@ class FinderNode(ModelNode):
             self._track_target, self._track_view = target.id, view
         self._tracker.full_search_s = float(self.get_parameter('track_full_search_s').value)
         self._tracker.window_px = int(self.get_parameter('track_window_px').value)
+        self._tracker.centre = bool(self.get_parameter('centre_on_object').value)
         threshold = self.threshold
         step = self._tracker.step(self._in_taught_light(target, image.rgb), target.feature,
                                   view, threshold, frame_time_s(image))
