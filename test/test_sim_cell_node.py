@@ -79,6 +79,14 @@ def test_point_at_shows_a_hand_at_a_named_object(sim, client, spin_until, call):
     assert changed > 4 * elsewhere + 5, 'the hand does not show in the image'
 
 
+def test_point_again_points_anew_at_the_same_object(sim, client, spin_until, call):
+    name = call(client, 'sim/point_at').message.split(':')[0]
+    tip = sim.world.hand.fingertip_px
+    response = call(client, 'sim/point_again')
+    assert response.success and response.message.startswith(name + ': ')
+    assert sim.world.target == name and sim.world.hand.fingertip_px != tip
+
+
 def test_shuffle_keeps_the_target_and_removes_the_hand(sim, client, spin_until, call):
     target = call(client, 'sim/point_at').message.split(':')[0]
     response = call(client, 'sim/shuffle')

@@ -91,6 +91,20 @@ def test_point_at_names_an_object_on_the_table_as_in_training(world):
         world.point_at('no such emoji')
 
 
+def test_point_again_places_the_hand_anew_at_the_same_object(sprites):
+    world = SimWorld(*sprites, seed=4, noise_sigma=0.0)
+    with pytest.raises(LookupError, match='point_at'):
+        world.point_again()
+    name = world.point_at()
+    table = [(o.name, o.xy_mm, o.yaw_deg) for o in world.objects()]
+    tips = {world.hand.fingertip_px}
+    for _ in range(3):
+        assert world.point_again() == name == world.target == world.hand.target
+        tips.add(world.hand.fingertip_px)
+    assert len(tips) == 4, 'the hand must be placed anew each time'
+    assert [(o.name, o.xy_mm, o.yaw_deg) for o in world.objects()] == table
+
+
 def test_hand_is_drawn_and_goes_away_on_shuffle(sprites):
     world = SimWorld(*sprites, seed=2, noise_sigma=0.0)
     before = world.render()

@@ -142,6 +142,8 @@ class SimCellNode(GuardedNode):
         self.create_timer(self.timer_period_s, self._publish, callback_group=group)
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, 'sim/point_at', self._point_at, callback_group=services)
+        self.create_service(Trigger, 'sim/point_again', self._point_again,
+                            callback_group=services)
         self.create_service(Trigger, 'sim/shuffle', self._shuffle, callback_group=services)
         self.create_service(SetBool, 'sim/show_board', self._show_board,
                             callback_group=services)
@@ -196,6 +198,16 @@ class SimCellNode(GuardedNode):
             return response
         response.success = True
         response.message = '%s: a hand points at it' % name
+        return response
+
+    def _point_again(self, request: Trigger.Request, response: Trigger.Response):
+        try:
+            name = self.world.point_again()
+        except (LookupError, RuntimeError) as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.success = True
+        response.message = '%s: the hand points at it again, placed anew' % name
         return response
 
     def _shuffle(self, request: Trigger.Request, response: Trigger.Response):

@@ -401,6 +401,17 @@ class SimWorld:
                                'beam: call shuffle() for a new arrangement'
                                % ' or '.join(c.sprite.name for c in candidates))
 
+    def point_again(self) -> str:
+        """Show the hand pointing anew at the object last pointed at, as a person told to.
+
+        The placement is drawn afresh as in :meth:`point_at`; the table stays as it is. Raises
+        LookupError before any pointing, RuntimeError as :meth:`point_at`.
+        """
+        with self._lock:
+            if self._target is None:
+                raise LookupError('no object has been pointed at yet: call point_at() first')
+            return self.point_at(self._target)
+
     def _place_hand(self, target: _Object, rng: np.random.Generator) -> bool:
         target_box = self._box_px(target.sprite, target.xy, target.size_mm, target.yaw_deg)
         others = [o for o in self._on_table() if o is not target]
