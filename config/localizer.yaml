@@ -19,6 +19,8 @@ localizer:
     # hand_threshold defaults to the one shipped with the weights; set it to override.
     max_attention_elsewhere: 1.0   # refuse a teach with more of its attention off the object; 1.0: never
                                    # (0.45 suits the shipped weights: docs/vision.md "Teaches between two objects")
+    hand_reach_px: [0.0, 0.0]      # refuse a teach whose object lies nearer the hand / farther, view px; [0, 0]: never
+                                   # ([30.0, 100.0] suits the shipped weights)
     library_object: ''       # the object library/forget and library/rename act on
     library_new_id: ''       # the id library/rename gives it
     auto_teach: false        # hands-free: teach when the hand holds still over an object

@@ -385,6 +385,23 @@ def test_a_teach_with_its_attention_off_the_object_is_refused_and_nothing_stored
     assert cell.call('teach_object').success
 
 
+def test_a_teach_whose_object_lies_out_of_the_hands_reach_is_refused_and_nothing_stored(
+        cell, scene, tmp_path):
+    cell.show(scene)
+    assert list(cell.localizer.get_parameter('hand_reach_px').value) == [0.0, 0.0]
+    # A reach no object can lie in: every teach is out of it.
+    cell.localizer.set_parameters([Parameter('hand_reach_px', value=[5000.0, 5001.0])])
+    refused = cell.call('teach_object')
+    assert not refused.success
+    assert " px from the hand in the model's view, outside the 5000-5001 px a hand points " \
+        'across' in refused.message and refused.message.endswith('and teach again')
+    assert not (tmp_path / 'objects').exists() or not list((tmp_path / 'objects').iterdir())
+    cell.localizer.set_parameters([Parameter('hand_reach_px', value=[1.0])])
+    assert 'hand_reach_px needs two values' in cell.call('teach_object').message
+    cell.localizer.set_parameters([Parameter('hand_reach_px', value=[0.0, 5000.0])])
+    assert cell.call('teach_object').success
+
+
 def test_not_found_prints_confidence_and_threshold_apart(cell, scene):
     cell.show(scene)
     assert cell.call('teach_object').success

@@ -30,7 +30,7 @@ same message as teach gives.
 
 import json
 import math
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Tuple
 
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import FloatingPointRange
@@ -45,7 +45,7 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
 from pointing_teach.relight import frame_light
-from pointing_teach.vision.inference import NO_SPLIT_TEST
+from pointing_teach.vision.inference import NO_REACH_TEST, NO_SPLIT_TEST, TeachResult
 
 
 PARAMETERS: ParameterTable = {
@@ -64,6 +64,10 @@ PARAMETERS: ParameterTable = {
                                 'the right ones (docs/vision.md)', {
                                     'floating_point_range': [
                                         FloatingPointRange(from_value=0.0, to_value=1.0)]}),
+    'hand_reach_px': (list(NO_REACH_TEST), 'Refuse to teach when the object found lies nearer '
+                      "the hand than the first value or farther than the second, in the model's "
+                      'view pixels (the hand as the network places it); [0.0, 0.0]: never '
+                      'refuse; [30.0, 100.0] for the shipped weights (docs/vision.md)', {}),
     'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
     'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
 }
@@ -114,14 +118,9 @@ class LocalizerNode(ModelNode):
             self.get_logger().info(response.message)
             return response
         pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
-        most = float(self.get_parameter('max_attention_elsewhere').value)
-        if result.split(most):
-            response.success = False
-            response.message = (
-                'the hand points between objects: %.0f %% of the attention lies off the object '
-                'at pixel (%.1f, %.1f) (at most %.0f %%): point again, straight at the object '
-                'and close to it, and teach again' % (
-                    100 * result.attention_elsewhere, pixel[0], pixel[1], 100 * most))
+        refusal = self._pointing_refusal(result, pixel)
+        if refusal:
+            response.success, response.message = False, refusal
             self.get_logger().info(response.message)
             self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
                                  image.header)
@@ -146,6 +145,25 @@ class LocalizerNode(ModelNode):
             taught.id, pixel[0], pixel[1], result.confidence)
         self.get_logger().info(response.message)
         return response
+
+    def _pointing_refusal(self, result: TeachResult, pixel: Tuple[float, float]) -> str:
+        """Return why the teach does not show what the hand points at, or '' where it does."""
+        again = 'point again, straight at the object and close to it, and teach again'
+        most = float(self.get_parameter('max_attention_elsewhere').value)
+        if result.split(most):
+            return ('the hand points between objects: %.0f %% of the attention lies off the '
+                    'object at pixel (%.1f, %.1f) (at most %.0f %%): %s' % (
+                        100 * result.attention_elsewhere, pixel[0], pixel[1], 100 * most, again))
+        reach = list(self.get_parameter('hand_reach_px').value)
+        if len(reach) != 2:
+            return ('hand_reach_px needs two values, near and far, not %d: set it to [0.0, 0.0] '
+                    'to turn the test off' % len(reach))
+        if result.out_of_reach(reach):
+            return ('the object found at pixel (%.1f, %.1f) lies %.0f px from the hand in the '
+                    "model's view, outside the %g-%g px a hand points across (it found the hand "
+                    'itself, or an object beyond the one meant): %s' % (
+                        pixel[0], pixel[1], result.hand_distance, reach[0], reach[1], again))
+        return ''
 
     def _list(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         listing = self.library.listing()

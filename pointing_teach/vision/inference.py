@@ -37,7 +37,7 @@ was given (:mod:`.devices`); images go there and the answers come back as numpy 
 
 import copy
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
@@ -56,6 +56,9 @@ CONFIDENCE_RADIUS_CELLS = 1.5
 # spreads its attention is its own (the tests' tiny one puts most of it off the object), and a
 # refused right teach costs a round as a wrong one does (docs/vision.md).
 NO_SPLIT_TEST = 1.0
+# The localizer's hand_reach_px that refuses no teach, its default: where p_h puts the hand is
+# the network's own (weakly trained, no label says where the hand is).
+NO_REACH_TEST = (0.0, 0.0)
 COLOUR_DIM = COLOUR_BINS ** 3
 
 
@@ -66,6 +69,7 @@ class TeachResult:
     ``confidence`` is the share of the attention x_o* within 1.5 cells (6 px) of ``pixel``;
     ``attention_elsewhere`` its share farther from ``pixel`` than half the largest trained
     object, off the object found: on another one the beam also crosses, when it is large;
+    ``hand_distance`` how far ``pixel`` lies from ``hand_pixel`` (the hand as p_h places it);
     ``hand_score`` the hand-presence score (:mod:`.hand`), ``hand_seen`` whether it reaches the
     weights file's ``hand_threshold`` (always True for a file without one).
     """
@@ -73,6 +77,7 @@ class TeachResult:
     pixel: Tuple[float, float]
     confidence: float
     attention_elsewhere: float
+    hand_distance: float
     hand_score: float
     hand_seen: bool
     # (views * turns * D + 64 + 3 S^2,) float32: f of each view and turn, colours, pixels
@@ -86,6 +91,14 @@ class TeachResult:
     def split(self, most_elsewhere: float) -> bool:
         """Whether more than ``most_elsewhere`` of the attention lies off the object found."""
         return self.attention_elsewhere > most_elsewhere
+
+    def out_of_reach(self, reach_px: Sequence[float]) -> bool:
+        """Whether the object lies nearer the hand than ``reach_px[0]`` or farther than ``[1]``.
+
+        Never for an empty reach (``[1] <= [0]``).
+        """
+        near, far = (float(value) for value in reach_px)
+        return far > near and not near <= self.hand_distance <= far
 
 
 @dataclass(frozen=True)
@@ -206,6 +219,7 @@ class PointingModel:
             pixel=(float(pixel[0]), float(pixel[1])),
             confidence=float(np.clip(attention[near].sum(), 0.0, 1.0)),
             attention_elsewhere=float(np.clip(attention[elsewhere].sum(), 0.0, 1.0)),
+            hand_distance=float(np.hypot(*(pixel - hand))),
             hand_score=hand_score,
             hand_seen=self.hand_threshold is None or hand_score >= self.hand_threshold,
             feature=torch.cat([out['feature'], out['colour'], out['patch'].flatten()]
