@@ -17,13 +17,17 @@
 import json
 import math
 
+import pytest
+
 from pointing_teach.benchmarks.cli import main
 from pointing_teach.benchmarks.tables import summary, TableRound
 
 
 def a_round(**changes) -> TableRound:
     values = dict(seed=0, target='cup', size_mm=30.0, hand_score=100.0, no_hand_score=20.0,
-                  hand_seen=True, attention_elsewhere=0.1, taught=True, teach_error_mm=2.0,
+                  hand_seen=True, attention_elsewhere=0.1, hand_distance=50.0, pointings=1,
+                  taught=True,
+                  teach_error_mm=2.0,
                   found=True, confidence=0.9,
                   position_error_mm=3.0, light_change=1.0)
     values.update(changes)
@@ -39,36 +43,52 @@ def test_a_round_picks_when_taught_and_found_within_half_the_objects_size():
 def test_the_summary_counts_each_share_over_its_own_rounds():
     rounds = [a_round(), a_round(hand_seen=False, taught=False, no_hand_score=80.0),
               a_round(teach_error_mm=40.0, found=False), a_round(found=False),
-              a_round(attention_elsewhere=0.7, taught=False)]
+              a_round(attention_elsewhere=0.7, taught=False),
+              a_round(hand_distance=140.0, taught=False, pointings=2)]
     figures = summary(rounds, hand_threshold=50.0)
-    assert figures['rounds'] == 5 and figures['hand_accepted'] == 80.0
-    assert figures['split_refused'] == 25.0
-    assert figures['no_hand_refused'] == 80.0 and figures['taught_on_target'] == 40.0
-    assert figures['found_of_taught_on_target'] == 50.0 and figures['picked'] == 20.0
+    assert figures['rounds'] == 6 and figures['hand_accepted'] == pytest.approx(500 / 6)
+    assert figures['pointing_refused'] == 40.0 and figures['pointed_again'] == pytest.approx(
+        100 / 6)
+    assert figures['no_hand_refused'] == pytest.approx(500 / 6)
+    assert figures['taught_on_target'] == pytest.approx(200 / 6)
+    assert figures['found_of_taught_on_target'] == 50.0
+    assert figures['picked'] == pytest.approx(100 / 6)
     assert figures['error_mm_max'] == 3.0
     assert math.isnan(summary(rounds, None)['no_hand_refused'])
 
 
 def test_benchmark_tables_prints_the_shares_and_writes_the_rounds(tmp_path, capsys):
     path = tmp_path / 'tables.json'
-    assert main(['tables', '--rounds', '2', '--precision', 'float32', '--json',
-                 str(path)]) == 0
+    assert main(['tables', '--rounds', '2', '--precision', 'float32', '--json', str(path),
+                 '--max-attention-elsewhere', '0.45', '--hand-reach', '30', '100']) == 0
     out = capsys.readouterr().out
     assert 'tables benchmark: 2 rounds on new realistic tables (train split, seeds 0-1), ' \
-           '12 turns, light matched' in out
+           "12 turns, light matched, answer the object's middle" in out
     assert 'cpu ' in out and 'hand accepted' in out and 'picked the taught object' in out
-    assert 'refused for attention split between objects' in out
+    assert "or an object out of the hand's reach (30-100 px)" in out
     report = json.loads(path.read_text())
     assert report['summary']['rounds'] == 2 and len(report['rounds']) == 2
     assert {'picked', 'position_error_mm', 'light_change',
-            'attention_elsewhere'} <= set(report['rounds'][0])
+            'attention_elsewhere', 'hand_distance'} <= set(report['rounds'][0])
     for r in report['rounds']:
-        assert r['taught'] == (r['hand_seen'] and r['attention_elsewhere'] <= 0.45)
+        assert r['taught'] == (r['hand_seen'] and r['attention_elsewhere'] <= 0.45
+                               and 30 <= r['hand_distance'] <= 100)
 
 
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):
     assert main(['tables', '--rounds', '1', '--max-attention-elsewhere', '0']) == 0
     assert 'taught on the target 0.0 % of rounds' in capsys.readouterr().out
+
+
+def test_benchmark_tables_points_again_after_each_teach_out_of_an_unreachable_reach(
+        tmp_path, capsys):
+    path = tmp_path / 'tables.json'
+    assert main(['tables', '--rounds', '1', '--hand-reach', '500', '501', '--repoint', '2',
+                 '--json', str(path)]) == 0
+    out = capsys.readouterr().out
+    assert 'taught on the target 0.0 % of rounds' in out
+    assert 'pointed again after a refused teach in 100.0 % of rounds (at most 2 times)' in out
+    assert json.loads(path.read_text())['rounds'][0]['pointings'] == 3
 
 
 def test_benchmark_tables_refuses_no_rounds(capsys):

@@ -138,13 +138,17 @@ def test_a_param_names_a_node_a_parameter_and_a_yaml_value():
 def test_a_param_reaches_its_node_and_an_unknown_one_is_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
     report_path = tmp_path / 'report.json'
-    # No share of the attention may lie off the object: every teach is refused, by that test.
+    # No share of the attention may lie off the object: every teach is refused, by that test,
+    # and the hand points again as often as --repoint lets it, in vain.
     assert demo.main(['--rounds', '1', '--time-scale', '0.05', '--output', str(tmp_path / 'out'),
-                      '--param', 'localizer:max_attention_elsewhere:=0.0',
+                      '--param', 'localizer:max_attention_elsewhere:=0.0', '--repoint', '2',
                       '--json', str(report_path)]) == 1
-    taught = json.loads(report_path.read_text())['rounds'][0]
-    assert not taught['taught']
+    report = json.loads(report_path.read_text())
+    taught = report['rounds'][0]
+    assert not taught['taught'] and taught['pointings'] == 3
     assert taught['note'].startswith('the hand points between objects: ')
+    assert report['summary']['pointed_again'] == 1
+    assert report['summary']['picked_right_first_pointing'] == 0
     assert demo.main(['--rounds', '1', '--output', str(tmp_path / 'out'),
                       '--param', 'localizer:max_attention_elswhere:=0.4']) == 1
     assert "error: --param: localizer has no parameter 'max_attention_elswhere'" in \

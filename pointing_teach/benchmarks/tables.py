@@ -38,13 +38,14 @@ import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
+from pointing_teach.object_centre import centre_or_peak
 from pointing_teach.relight import frame_light, relit
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
 from pointing_teach.table_view import TableView, view_scale
 from pointing_teach.vision import assets
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.inference import NO_SPLIT_TEST, PointingModel
+from pointing_teach.vision.inference import NO_REACH_TEST, NO_SPLIT_TEST, PointingModel
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.weights_io import WeightsError
 
@@ -65,7 +66,9 @@ class TableRound:
     no_hand_score: float
     hand_seen: bool
     attention_elsewhere: float
-    taught: bool  # the hand seen, and the attention not split between objects
+    hand_distance: float  # px in the view, from the hand as p_h places it
+    pointings: int  # how often the hand pointed; the figures before are of the last time
+    taught: bool  # the hand seen, the attention not split, the object within the hand's reach
     teach_error_mm: float
     found: bool
     confidence: float
@@ -78,26 +81,52 @@ class TableRound:
         return self.taught and self.found and self.position_error_mm <= self.size_mm / 2
 
 
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """The localizer's and the finder's parameters of that name, and the person's patience.
+
+    ``repoint``: how often the hand points again after a refused teach, as the demo's person.
+    """
+
+    match_light: bool = True
+    max_attention_elsewhere: float = NO_SPLIT_TEST
+    hand_reach_px: Tuple[float, float] = NO_REACH_TEST
+    centre_on_object: bool = True
+    repoint: int = 0
+
+
 def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
-              match_light: bool, max_elsewhere: float = NO_SPLIT_TEST) -> TableRound:
+              settings: Settings) -> TableRound:
     """Point, teach, shuffle, find in ``world``; return what the round measured."""
     target = _point(world)
-    frame = world.render()
-    taught = model.teach(view.warp(frame))
+    for pointing in range(settings.repoint + 1):
+        if pointing:
+            try:
+                world.point_again()
+            except RuntimeError:  # no other hand placement fits: the refusal stands
+                break
+        frame = world.render()
+        taught = model.teach(view.warp(frame))
+        accepted = (taught.hand_seen and not taught.split(settings.max_attention_elsewhere)
+                    and not taught.out_of_reach(settings.hand_reach_px))
+        if accepted:
+            break
     teach_light, teach_exposure = frame_light(frame), world.light.exposure
     teach_error = _error_mm(view, taught.pixel, world.position_mm(target))
     world.shuffle()
     frame = world.render()
     no_hand = model.teach(view.warp(frame)).hand_score
-    if match_light:
+    if settings.match_light:
         frame = relit(frame, teach_light)
-    result = model.find(view.warp(frame), taught.feature)
+    seen = view.warp(frame)
+    result = model.find(seen, taught.feature)
+    answer = (centre_or_peak(seen, result.pixel, model.scene.object_size_px[1])
+              if settings.centre_on_object else result.pixel)
     size_mm = next(o.size_mm for o in world.objects() if o.name == target)
     return TableRound(seed, target, size_mm, taught.hand_score, no_hand, taught.hand_seen,
-                      taught.attention_elsewhere,
-                      taught.hand_seen and not taught.split(max_elsewhere),
+                      taught.attention_elsewhere, taught.hand_distance, pointing + 1, accepted,
                       teach_error, result.found, result.confidence,
-                      _error_mm(view, result.pixel, world.position_mm(target)),
+                      _error_mm(view, answer, world.position_mm(target)),
                       world.light.exposure / teach_exposure)
 
 
@@ -119,9 +148,11 @@ def _error_mm(view: TableView, view_pixel, truth_mm) -> float:
 def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[str, float]:
     """Return the shares (%) and the position errors (mm) over ``rounds``.
 
-    ``no_hand_refused`` is the share of the search scenes (no hand in them) whose hand score is
-    below ``hand_threshold`` (nan without one); ``split_refused`` the share of the teaches with
-    the hand seen that were refused for attention split between objects.
+    A round's teach figures are of its last pointing; ``pointed_again`` is the share of the rounds
+    the hand pointed more than once in. ``no_hand_refused`` is the share of the search scenes (no
+    hand in them) whose hand score is below ``hand_threshold`` (nan without one);
+    ``pointing_refused`` the share of the teaches with the hand seen that were refused for
+    attention split between objects or an object out of the hand's reach.
     """
     def share(flags) -> float:
         flags = list(flags)
@@ -133,8 +164,9 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
     errors = [r.position_error_mm for r in rounds if r.taught and r.found]
     return {
         'rounds': len(rounds),
+        'pointed_again': share(r.pointings > 1 for r in rounds),
         'hand_accepted': share(r.hand_seen for r in rounds),
-        'split_refused': share(not r.taught for r in rounds if r.hand_seen),
+        'pointing_refused': share(not r.taught for r in rounds if r.hand_seen),
         'no_hand_refused': (math.nan if hand_threshold is None else
                             share(r.no_hand_score < hand_threshold for r in rounds)),
         'taught_on_target': share(on_target(r) for r in rounds),
@@ -165,15 +197,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='round i draws the world of seed 1000 seed + i')
     parser.add_argument('--no-match-light', dest='match_light', action='store_false',
                         help="turn the finder's match_light off")
+    parser.add_argument('--no-centre-on-object', dest='centre_on_object', action='store_false',
+                        help="turn the finder's centre_on_object off: answer the model's peak")
     parser.add_argument('--max-attention-elsewhere', type=float,
                         default=NO_SPLIT_TEST,
                         help="the localizer's parameter of that name: teach refuses more of "
                              'its attention off the object found (default: %(default)s, '
                              'never, as the localizer)')
+    parser.add_argument('--hand-reach', type=float, nargs=2, metavar=('NEAR', 'FAR'),
+                        default=list(NO_REACH_TEST),
+                        help="the localizer's hand_reach_px: teach refuses an object nearer the "
+                             'hand or farther, view px (default: 0 0, never, as the localizer)')
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
                         help='the finder rule of this many turns (default: %(default)s, as the '
                              'realistic cell sets)')
+    parser.add_argument('--repoint', type=int, default=1,
+                        help='when a teach is refused, the hand points again (at the same '
+                             'object, placed anew) up to this often a round, as in the demo '
+                             '(default: %(default)s; 0: never)')
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
                         help="the backbone's arithmetic (default: %(default)s)")
     parser.add_argument('--threads', type=int, default=None,
@@ -183,8 +225,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print what the rounds measured."""
-    if args.rounds < 1:
-        sys.stderr.write('benchmark tables: error: --rounds must be at least 1\n')
+    if args.rounds < 1 or args.repoint < 0:
+        sys.stderr.write('benchmark tables: error: --rounds must be at least 1 and --repoint '
+                         'at least 0\n')
         return 2
     if not 0.0 <= args.max_attention_elsewhere <= 1.0:
         sys.stderr.write('benchmark tables: error: --max-attention-elsewhere is a share of the '
@@ -200,25 +243,31 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write('benchmark tables: error: %s\n' % error)
         return 1
     camera, view, realism = realistic_setup(model)
+    settings = Settings(args.match_light, args.max_attention_elsewhere, tuple(args.hand_reach),
+                        args.centre_on_object, args.repoint)
     rounds = []
     for index in range(args.rounds):
         seed = 1000 * args.seed + index
         world = SimWorld(objects, hands, seed=seed, camera=camera, realism=realism)
-        rounds.append(run_round(model, view, world, seed, args.match_light,
-                                args.max_attention_elsewhere))
+        rounds.append(run_round(model, view, world, seed, settings))
     figures = summary(rounds, model.hand_threshold)
     first = 1000 * args.seed
     print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %d '
-          'turns, light %s' % (len(rounds), args.split, first, first + len(rounds) - 1,
-                               model.rule.turns,
-                               'matched' if args.match_light else 'not matched'))
+          'turns, light %s, answer %s' % (
+              len(rounds), args.split, first, first + len(rounds) - 1, model.rule.turns,
+              'matched' if args.match_light else 'not matched',
+              "the object's middle" if args.centre_on_object else "the model's peak"))
     print('cpu %s, model %s %s' % (cpu_model(), model.weights_sha256[:12], model.precision))
-    print('hand accepted %.1f %% (threshold %s); search scenes without a hand refused %.1f %%'
-          % (figures['hand_accepted'], 'none' if model.hand_threshold is None
-             else '%.1f' % model.hand_threshold, figures['no_hand_refused']))
-    print('of those, refused for attention split between objects %.1f %% (at most %.2f off '
-          'the object); taught on the target %.1f %% of rounds; of those, found %.1f %%'
-          % (figures['split_refused'], args.max_attention_elsewhere,
+    print('the hand pointed again after a refused teach in %.1f %% of rounds (at most %d '
+          'times); at its last pointing hand accepted %.1f %% (threshold %s); search scenes '
+          'without a hand refused %.1f %%'
+          % (figures['pointed_again'], args.repoint, figures['hand_accepted'],
+             'none' if model.hand_threshold is None else '%.1f' % model.hand_threshold,
+             figures['no_hand_refused']))
+    print('of those, refused for attention split between objects (at most %.2f off the object) '
+          "or an object out of the hand's reach (%g-%g px) %.1f %%; taught on the target %.1f "
+          '%% of rounds; of those, found %.1f %%'
+          % (args.max_attention_elsewhere, *args.hand_reach, figures['pointing_refused'],
              figures['taught_on_target'], figures['found_of_taught_on_target']))
     print('picked the taught object %.1f %% of rounds; position error when found: median %.2f, '
           'p95 %.2f, max %.2f mm' % (figures['picked'], figures['error_mm_median'],

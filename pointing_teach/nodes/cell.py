@@ -60,9 +60,15 @@ HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'cons
 _REALISTIC_MODEL = {'object_size_mm': REALISTIC_MODEL_VIEW.object_size_mm,
                     'view_box_mm': list(REALISTIC_MODEL_VIEW.box_mm),
                     'turns': REALISTIC_MODEL_VIEW.turns}
+# The realistic world's teaches land on another object more often than the ideal world's: with
+# the shipped weights these two tests refuse about half of those and 1.6 % of the right ones,
+# on training-split tables (docs/vision.md "Teaches between two objects"); the person then
+# points again.
+_REALISTIC_POINTING_TESTS = {'max_attention_elsewhere': 0.45, 'hand_reach_px': [30.0, 100.0]}
 WORLDS: Dict[str, Dict[str, Dict[str, Any]]] = {
     'ideal': {'sim_cell': {'world': 'ideal'}},
-    'realistic': {'sim_cell': {'world': 'realistic'}, 'localizer': _REALISTIC_MODEL,
+    'realistic': {'sim_cell': {'world': 'realistic'},
+                  'localizer': {**_REALISTIC_MODEL, **_REALISTIC_POINTING_TESTS},
                   'finder': _REALISTIC_MODEL},
 }
 

@@ -14,12 +14,12 @@
 
 """The ``demo`` executable: the simulated cell, scripted through the README flow, verified.
 
-It starts the cell in this process, calibrates once on the simulated chessboard, then runs
-rounds of: a hand points at an object, ``teach_object``, the table is shuffled, ``find_object``,
-``pick``; and checks in the simulated world that the object on the cup is the one taught. Every
-call goes over ROS services exactly as a user's would. It prints a row per round and a summary,
-saves the teach/find overlays of every round as PNGs, and exits non-zero unless every round
-picked the taught object.
+It starts the cell in this process, calibrates once on the simulated chessboard, then runs rounds
+of: a hand points at an object, ``teach_object`` (refused, the hand points again, up to
+``--repoint`` times), the table is shuffled, ``find_object``, ``pick``; and checks in the simulated
+world that the object on the cup is the one taught. Every call goes over ROS services exactly as a
+user's would. It prints a row per round and a summary, saves the teach/find overlays of every round
+as PNGs, and exits non-zero unless every round picked the taught object.
 """
 
 import argparse
@@ -77,6 +77,7 @@ class Round:
     yaw_change_deg: float = math.nan
     light: Optional[Dict[str, object]] = None
     track_hz: float = math.nan
+    pointings: int = 1  # the hand pointed this often: again after each refused teach
     note: str = ''
 
 
@@ -106,13 +107,16 @@ class Demo:
 
     def __init__(self, output: str, seed: int, time_scale: float,
                  weights: Optional[str] = None, world: str = 'ideal', track: bool = False,
-                 parameters: Sequence[Tuple[str, Parameter]] = ()):
+                 parameters: Sequence[Tuple[str, Parameter]] = (), repoint: int = 1):
         """``parameters`` are (node name, parameter) pairs set last, over the world's.
+
+        A refused teach has the hand point again, up to ``repoint`` times a round.
 
         Raises StartupError for a parameter its node does not have.
         """
         self.output = output
         self.track = track
+        self.repoint = repoint
         overrides = sim_state_overrides(os.path.join(output, 'state'))
         overrides['sim_cell'] = [
             Parameter('seed', value=seed),
@@ -217,9 +221,19 @@ class Demo:
             return Round(index, '?', note=response.message)
         result = Round(index, world.target)
         taught_yaw = _yaw_deg(world, result.target)
-        self.fresh_frame()
-        counts = {topic: latest.count for topic, latest in self.topics.items()}
-        response, result.teach_s = self.call('teach_object')
+        while True:
+            self.fresh_frame()
+            counts = {topic: latest.count for topic, latest in self.topics.items()}
+            response, result.teach_s = self.call('teach_object')
+            if response.success or result.pointings > self.repoint:
+                break
+            # The person does what the refusal asks: points at the same object again.
+            again, _ = self.call('sim/point_again')
+            if not again.success:
+                response.message += '; the hand cannot point again: ' + again.message
+                break
+            result.pointings += 1
+            result.note = 'pointed again after: ' + response.message
         result.taught = response.success
         taught = self.topics['taught_object'].after(counts['taught_object'], 5.0)
         if not result.taught or taught is None:
@@ -322,6 +336,8 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
     return {
         'rounds': len(rounds),
         'picked_right': sum(r.picked_right for r in rounds),
+        'picked_right_first_pointing': sum(r.picked_right and r.pointings == 1 for r in rounds),
+        'pointed_again': sum(r.pointings > 1 for r in rounds),
         # A round the finder answers "not here" ends before the pick, so nothing is picked.
         'not_found': sum(r.taught and not r.found for r in rounds),
         'picked_wrong': sum(r.picked is not None and not r.picked_right for r in rounds),
@@ -364,7 +380,7 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
         # Beyond the service calls, a round reads topics and sets parameters over rcl too.
         with shutdown_raises_shut_down(rclpy.get_default_context(), 'running the demo'):
             demo = Demo(args.output, args.seed, args.time_scale, args.weights, args.world,
-                        args.track, args.param)
+                        args.track, args.param, args.repoint)
             calibration = demo.calibrate()
             progress(calibration)
             print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
@@ -398,11 +414,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                         metavar='NODE:NAME:=VALUE',
                         help="set a node's parameter, over the world's (repeatable), as ros2 "
                              "run's -p: e.g. localizer:max_attention_elsewhere:=0.45")
+    parser.add_argument('--repoint', type=int, default=1,
+                        help='when a teach is refused, have the hand point again (at the same '
+                             'object, placed anew) up to this often a round, as a person told '
+                             'to would (default 1; 0: never)')
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
     args = parser.parse_args(argv)
-    if args.rounds < 1 or args.time_scale <= 0:
-        parser.error('--rounds must be >= 1 and --time-scale > 0')
+    if args.rounds < 1 or args.time_scale <= 0 or args.repoint < 0:
+        parser.error('--rounds must be >= 1, --time-scale > 0 and --repoint >= 0')
     configure_middleware()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
@@ -417,10 +437,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('error: %s' % error, file=sys.stderr)
         return 1
     summary = report['summary']
-    print('picked the taught object in %d of %d rounds (%.0f%%), a wrong one in %d, "not here" '
-          'in %d; pick position error median %.1f mm, max %.1f mm; teach %.2f s, find %.2f s '
-          'median over ROS' % (
+    print('picked the taught object in %d of %d rounds (%.0f%%; %d on the first pointing, the '
+          'hand pointed again in %d), a wrong one in %d, "not here" in %d; pick position error '
+          'median %.1f mm, max %.1f mm; teach %.2f s, find %.2f s median over ROS' % (
               summary['picked_right'], summary['rounds'], 100 * summary['success_rate'],
+              summary['picked_right_first_pointing'], summary['pointed_again'],
               summary['picked_wrong'], summary['not_found'],
               summary['position_error_mm']['median'], summary['position_error_mm']['max'],
               summary['latency_s']['teach']['median'], summary['latency_s']['find']['median']))
