@@ -53,6 +53,7 @@ def test_the_summary_counts_each_share_over_its_own_rounds():
     assert figures['taught_on_target'] == pytest.approx(200 / 6)
     assert figures['found_of_taught_on_target'] == 50.0
     assert figures['picked'] == pytest.approx(100 / 6)
+    assert figures['picked_first_pointing'] == pytest.approx(100 / 6)
     assert figures['error_mm_max'] == 3.0
     assert math.isnan(summary(rounds, None)['no_hand_refused'])
 
@@ -87,7 +88,7 @@ def test_benchmark_tables_points_again_after_each_teach_out_of_an_unreachable_re
                  '--json', str(path)]) == 0
     out = capsys.readouterr().out
     assert 'taught on the target 0.0 % of rounds' in out
-    assert 'pointed again after a refused teach in 100.0 % of rounds (at most 2 times)' in out
+    assert 'pointed again after a refused teach in 100.0 % of rounds (--repoint 2)' in out
     assert json.loads(path.read_text())['rounds'][0]['pointings'] == 3
 
 

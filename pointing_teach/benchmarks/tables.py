@@ -172,6 +172,7 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
         'taught_on_target': share(on_target(r) for r in rounds),
         'found_of_taught_on_target': share(r.found for r in rounds if on_target(r)),
         'picked': share(r.picked for r in rounds),
+        'picked_first_pointing': share(r.picked and r.pointings == 1 for r in rounds),
         'error_mm_median': float(np.median(errors)) if errors else math.nan,
         'error_mm_p95': float(np.percentile(errors, 95)) if errors else math.nan,
         'error_mm_max': float(max(errors)) if errors else math.nan,
@@ -258,8 +259,8 @@ def run(args: argparse.Namespace) -> int:
               'matched' if args.match_light else 'not matched',
               "the object's middle" if args.centre_on_object else "the model's peak"))
     print('cpu %s, model %s %s' % (cpu_model(), model.weights_sha256[:12], model.precision))
-    print('the hand pointed again after a refused teach in %.1f %% of rounds (at most %d '
-          'times); at its last pointing hand accepted %.1f %% (threshold %s); search scenes '
+    print('the hand pointed again after a refused teach in %.1f %% of rounds (--repoint %d); '
+          'at its last pointing hand accepted %.1f %% (threshold %s); search scenes '
           'without a hand refused %.1f %%'
           % (figures['pointed_again'], args.repoint, figures['hand_accepted'],
              'none' if model.hand_threshold is None else '%.1f' % model.hand_threshold,
@@ -269,9 +270,10 @@ def run(args: argparse.Namespace) -> int:
           '%% of rounds; of those, found %.1f %%'
           % (args.max_attention_elsewhere, *args.hand_reach, figures['pointing_refused'],
              figures['taught_on_target'], figures['found_of_taught_on_target']))
-    print('picked the taught object %.1f %% of rounds; position error when found: median %.2f, '
-          'p95 %.2f, max %.2f mm' % (figures['picked'], figures['error_mm_median'],
-                                     figures['error_mm_p95'], figures['error_mm_max']))
+    print('picked the taught object %.1f %% of rounds (%.1f %% on the first pointing); position '
+          'error when found: median %.2f, p95 %.2f, max %.2f mm' % (
+              figures['picked'], figures['picked_first_pointing'], figures['error_mm_median'],
+              figures['error_mm_p95'], figures['error_mm_max']))
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump({'summary': figures, 'rounds': [
