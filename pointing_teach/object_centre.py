@@ -17,7 +17,7 @@
 The finder's peak lies on the part of the object that matches the taught feature best, which
 need not be its middle: for a long or bent object it can be a centimetre off. The arm wants the
 middle. Around the peak the table is locally one colour, so the object's pixels are those that
-differ from the colour of a ring around it; their centroid is the answer. It is refused, and the
+differ from the colour of a rim around them; their centroid is the answer. It is refused, and the
 peak kept, where that segmentation does not look like one object: no pixels at the peak, a
 region reaching the window's edge (a textured table, a neighbour touching it), or too few
 pixels. Pixels use the continuous convention of :mod:`pointing_teach.vision.scenes`.
@@ -28,8 +28,9 @@ from typing import Optional, Sequence, Tuple
 import cv2
 import numpy as np
 
-# Colour distance (RGB, grey levels) below which a pixel is table, at least, and in sensor
-# noise levels of the ring (its median distance from its own median colour).
+# A pixel is the object's where its colour lies farther from the table's (RGB distance, grey
+# levels) than this, and than NOISE_FACTOR times the rim's own noise (the median distance of the
+# window's rim from its median colour). Chosen on training-split tables (docs/vision.md).
 MIN_CONTRAST = 18.0
 NOISE_FACTOR = 4.0
 # Pixels of a gap that still count as one object (emoji have outlines and separate parts).
@@ -44,7 +45,7 @@ def object_centre(rgb: np.ndarray, pixel: Sequence[float],
 
     ``rgb`` is (H, W, 3) uint8; ``size_px`` the largest object's side in its pixels. The
     window searched reaches ``size_px`` from ``pixel`` each way, so an object of that size
-    whose peak is off its middle by up to a third of it still lies inside.
+    whose peak lies less than half its side from its middle is inside it.
     """
     height, width = rgb.shape[:2]
     half = int(round(size_px))
@@ -54,10 +55,10 @@ def object_centre(rgb: np.ndarray, pixel: Sequence[float],
     if not (x0 <= col < x1 and y0 <= row < y1) or min(x1 - x0, y1 - y0) < 8:
         return None
     window = cv2.GaussianBlur(rgb[y0:y1, x0:x1].astype(np.float32), (0, 0), 0.8)
-    ring = np.concatenate([window[:2].reshape(-1, 3), window[-2:].reshape(-1, 3),
-                           window[2:-2, :2].reshape(-1, 3), window[2:-2, -2:].reshape(-1, 3)])
-    table = np.median(ring, axis=0)
-    noise = float(np.median(np.linalg.norm(ring - table, axis=1)))
+    rim = np.concatenate([window[:2].reshape(-1, 3), window[-2:].reshape(-1, 3),
+                          window[2:-2, :2].reshape(-1, 3), window[2:-2, -2:].reshape(-1, 3)])
+    table = np.median(rim, axis=0)
+    noise = float(np.median(np.linalg.norm(rim - table, axis=1)))
     mask = (np.linalg.norm(window - table, axis=2)
             > max(MIN_CONTRAST, NOISE_FACTOR * noise)).astype(np.uint8)
     side = 2 * BRIDGE_PX + 1
