@@ -17,10 +17,8 @@ localizer:
     max_view_px: 1024        # longest side of the table view
     require_hand: true       # refuse to teach when the weights' hand test sees no pointing hand
     # hand_threshold defaults to the one shipped with the weights; set it to override.
-    max_attention_elsewhere: 1.0   # refuse a teach with more of its attention off the object; 1.0: never
-                                   # (0.45 suits the shipped weights: docs/vision.md "Teaches between two objects")
-    hand_reach_px: [0.0, 0.0]      # refuse a teach whose object lies nearer the hand / farther, view px; [0, 0]: never
-                                   # ([30.0, 100.0] suits the shipped weights)
+    # max_attention_elsewhere and hand_reach_px, the tests of a teach on another object, default
+    # to the weights file's (the shipped: 0.45 and [30.0, 100.0]; a file without them: off).
     library_object: ''       # the object library/forget and library/rename act on
     library_new_id: ''       # the id library/rename gives it
     auto_teach: false        # hands-free: teach when the hand holds still over an object

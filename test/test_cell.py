@@ -68,17 +68,11 @@ def test_the_realistic_world_gives_the_model_nodes_its_table_view_and_the_user_w
             50.0, 400.0, -200.0, 200.0]
         assert nodes['finder'].get_parameter('object_size_mm').value == 20.0  # the user's
         assert nodes['finder'].get_parameter('turns').value == 12  # objects at any yaw
-        # The tests that refuse a teach on another object are on, as in the ideal world.
-        assert nodes['localizer'].get_parameter('max_attention_elsewhere').value == 0.45
-        assert list(nodes['localizer'].get_parameter('hand_reach_px').value) == [30.0, 100.0]
-        assert not nodes['finder'].has_parameter('hand_reach_px')
         for node in nodes.values():
             node.destroy_node()
     finally:
         context.try_shutdown()
-    assert cell.world_arguments('ideal') == [
-        '-p', 'sim_cell:world:="ideal"', '-p', 'localizer:max_attention_elsewhere:=0.45',
-        '-p', 'localizer:hand_reach_px:=[30.0, 100.0]']
+    assert cell.world_arguments('ideal') == ['-p', 'sim_cell:world:="ideal"']
 
 
 def test_a_world_for_the_hardware_is_refused(capsys) -> None:

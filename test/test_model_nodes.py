@@ -506,7 +506,12 @@ def test_with_a_calibration_teach_and_track_run_on_the_table_view(
     cell.client.create_subscription(String, 'finder/track_state', states.append, QoSProfile(
         depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     cell.show(scene.frame(0, hand=True))
-    assert cell.call('teach_object').success  # no calibration yet: on the raw frame
+    # No calibration yet: on the raw frame, where the objects are not at the trained scale and
+    # the hand's reach in the model's pixels does not hold.
+    reach = cell.localizer.get_parameter('hand_reach_px')
+    cell.localizer.set_parameters([Parameter('hand_reach_px', value=[0.0, 0.0])])
+    assert cell.call('teach_object').success
+    cell.localizer.set_parameters([reach])
     assert cell.spin_until(lambda: cell.received['localizer/attention'], timeout=5.0)
     assert image_to_array(cell.received['localizer/attention'][-1]).shape == (480, 640, 3)
     # The calibration appears: the next teach makes the table view from it.

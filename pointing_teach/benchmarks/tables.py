@@ -45,8 +45,10 @@ from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
 from pointing_teach.table_view import TableView, view_scale
 from pointing_teach.vision import assets
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.inference import NO_REACH_TEST, NO_SPLIT_TEST, PointingModel
+from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import PRECISIONS
+from pointing_teach.vision.pointing_tests import check as check_pointing_tests
+from pointing_teach.vision.pointing_tests import NO_REACH_TEST, NO_SPLIT_TEST
 from pointing_teach.vision.weights_io import WeightsError
 
 DESCRIPTION = ('teach and find on a new simulated realistic table every round, as the nodes '
@@ -201,14 +203,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-centre-on-object', dest='centre_on_object', action='store_false',
                         help="turn the finder's centre_on_object off: answer the model's peak")
     parser.add_argument('--max-attention-elsewhere', type=float,
-                        default=NO_SPLIT_TEST,
-                        help="the localizer's parameter of that name: teach refuses more of "
-                             'its attention off the object found (default: %(default)s, '
-                             'never, as the localizer)')
+                        help="the localizer's parameter of that name: teach refuses more of its "
+                             "attention off the object found (default: the weights file's, as "
+                             'the localizer; 1: never)')
     parser.add_argument('--hand-reach', type=float, nargs=2, metavar=('NEAR', 'FAR'),
-                        default=list(NO_REACH_TEST),
                         help="the localizer's hand_reach_px: teach refuses an object nearer the "
-                             'hand or farther, view px (default: 0 0, never, as the localizer)')
+                             "hand or farther, view px (default: the weights file's, as the "
+                             'localizer; 0 0: never)')
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
                         help='the finder rule of this many turns (default: %(default)s, as the '
@@ -230,10 +231,6 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write('benchmark tables: error: --rounds must be at least 1 and --repoint '
                          'at least 0\n')
         return 2
-    if not 0.0 <= args.max_attention_elsewhere <= 1.0:
-        sys.stderr.write('benchmark tables: error: --max-attention-elsewhere is a share of the '
-                         'attention, from 0 to 1, not %g\n' % args.max_attention_elsewhere)
-        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
@@ -243,9 +240,16 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark tables: error: %s\n' % error)
         return 1
+    most = (model.max_attention_elsewhere if args.max_attention_elsewhere is None
+            else args.max_attention_elsewhere)
+    reach = model.hand_reach_px if args.hand_reach is None else tuple(args.hand_reach)
+    try:
+        check_pointing_tests(most, reach)
+    except ValueError as error:
+        sys.stderr.write('benchmark tables: error: %s\n' % error)
+        return 2
     camera, view, realism = realistic_setup(model)
-    settings = Settings(args.match_light, args.max_attention_elsewhere, tuple(args.hand_reach),
-                        args.centre_on_object, args.repoint)
+    settings = Settings(args.match_light, most, reach, args.centre_on_object, args.repoint)
     rounds = []
     for index in range(args.rounds):
         seed = 1000 * args.seed + index
@@ -268,7 +272,7 @@ def run(args: argparse.Namespace) -> int:
     print('of those, refused for attention split between objects (at most %.2f off the object) '
           "or an object out of the hand's reach (%g-%g px) %.1f %%; taught on the target %.1f "
           '%% of rounds; of those, found %.1f %%'
-          % (args.max_attention_elsewhere, *args.hand_reach, figures['pointing_refused'],
+          % (most, *reach, figures['pointing_refused'],
              figures['taught_on_target'], figures['found_of_taught_on_target']))
     print('picked the taught object %.1f %% of rounds (%.1f %% on the first pointing); position '
           'error when found: median %.2f, p95 %.2f, max %.2f mm' % (

@@ -60,15 +60,9 @@ HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'cons
 _REALISTIC_MODEL = {'object_size_mm': REALISTIC_MODEL_VIEW.object_size_mm,
                     'view_box_mm': list(REALISTIC_MODEL_VIEW.box_mm),
                     'turns': REALISTIC_MODEL_VIEW.turns}
-# The tests that refuse a teach on another object, as chosen for the shipped weights on the
-# training split (docs/vision.md "Teaches between two objects"): realistic tables, about half of
-# those refused and 1.6 % of the right teaches; ideal ones, 3 of 3 and none. The simulated
-# person then points again.
-_POINTING_TESTS = {'max_attention_elsewhere': 0.45, 'hand_reach_px': [30.0, 100.0]}
 WORLDS: Dict[str, Dict[str, Dict[str, Any]]] = {
-    'ideal': {'sim_cell': {'world': 'ideal'}, 'localizer': _POINTING_TESTS},
-    'realistic': {'sim_cell': {'world': 'realistic'},
-                  'localizer': {**_REALISTIC_MODEL, **_POINTING_TESTS},
+    'ideal': {'sim_cell': {'world': 'ideal'}},
+    'realistic': {'sim_cell': {'world': 'realistic'}, 'localizer': _REALISTIC_MODEL,
                   'finder': _REALISTIC_MODEL},
 }
 
@@ -166,9 +160,8 @@ def main(args: Optional[List[str]] = None) -> int:
                         help="do not start the operator's web console")
     parser.add_argument('--world', choices=sorted(WORLDS),
                         help="the simulated world, with the localizer's and the finder's "
-                             "table view and turns to match and the localizer's tests of a "
-                             'teach on another object (default: as config/sim_cell.yaml says, '
-                             'ideal, without those)')
+                             'table view and turns to match (default: as config/sim_cell.yaml '
+                             'says, ideal)')
     options = parser.parse_args(remove_ros_args(args)[1:])
     if options.hardware and options.world:
         parser.error('--world sets up the simulated cell, not --hardware')

@@ -45,7 +45,7 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
 from pointing_teach.relight import frame_light
-from pointing_teach.vision.inference import NO_REACH_TEST, NO_SPLIT_TEST, TeachResult
+from pointing_teach.vision.inference import TeachResult
 
 
 PARAMETERS: ParameterTable = {
@@ -57,17 +57,17 @@ PARAMETERS: ParameterTable = {
                        'it where a noisy camera has hands refused, at the cost of teaching '
                        'from more scenes without one)',
                        {'additional_constraints': 'double; NaN: no hand test'}),
-    'max_attention_elsewhere': (NO_SPLIT_TEST, 'Refuse to teach when more than this share '
-                                'of the attention lies off the object found (the hand points '
-                                'between two objects); 1.0: never refuse; 0.45 for the shipped '
-                                'weights refuses half the teaches on a neighbour and 1 % of '
-                                'the right ones (docs/vision.md)', {
+    'max_attention_elsewhere': (None, 'Refuse to teach when more than this share of the '
+                                'attention lies off the object found (the hand points between '
+                                "two objects); 1.0: never refuse (default: the weights file's, "
+                                '0.45 for the shipped, else 1.0; docs/vision.md)', {
                                     'floating_point_range': [
                                         FloatingPointRange(from_value=0.0, to_value=1.0)]}),
-    'hand_reach_px': (list(NO_REACH_TEST), 'Refuse to teach when the object found lies nearer '
-                      "the hand than the first value or farther than the second, in the model's "
-                      'view pixels (the hand as the network places it); [0.0, 0.0]: never '
-                      'refuse; [30.0, 100.0] for the shipped weights (docs/vision.md)', {}),
+    'hand_reach_px': (None, 'Refuse to teach when the object found lies nearer the hand than '
+                      "the first value or farther than the second, in the model's view pixels "
+                      '(the hand as the network places it); [0.0, 0.0]: never refuse '
+                      "(default: the weights file's, [30.0, 100.0] for the shipped, else "
+                      '[0.0, 0.0])', {}),
     'library_object': ('', 'Id of the object that library/forget and library/rename act on', {}),
     'library_new_id': ('', 'The id that library/rename gives to library_object', {}),
 }
@@ -80,8 +80,11 @@ class LocalizerNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('localizer', model=model, **kwargs)
-        declare_parameters(self, PARAMETERS, {'hand_threshold': (
-            math.nan if self.model.hand_threshold is None else self.model.hand_threshold)})
+        declare_parameters(self, PARAMETERS, {
+            'hand_threshold': (math.nan if self.model.hand_threshold is None
+                               else self.model.hand_threshold),
+            'max_attention_elsewhere': self.model.max_attention_elsewhere,
+            'hand_reach_px': list(self.model.hand_reach_px)})
         self._taught = self.create_publisher(PointStamped, 'taught_object', 10)
         self._overlay = self.create_overlay_publisher('localizer/attention')
         # In teach's group: the library has one writer at a time.

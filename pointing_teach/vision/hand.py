@@ -40,8 +40,8 @@ from pointing_teach.vision.data import collate, font_generator, TEST_SEED, VALID
 from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.scenes import SceneGenerator
 from pointing_teach.vision.views import teach_views
-from pointing_teach.vision.weights_io import (load_weights, scene_from_dict, SHIPPED,
-                                              WeightsError)
+from pointing_teach.vision.weights_io import (load_weights, scene_from_dict, set_fields,
+                                              SHIPPED, WeightsError)
 
 CALIBRATION_PAIRS = 400
 # Scenes with a hand to accept and scenes without one to refuse (issue 17's targets).
@@ -105,10 +105,7 @@ def calibrate(net: torch.nn.Module, generator: SceneGenerator, views: int,
 
 def write_threshold(path: str, threshold: float, record: Dict[str, object]) -> None:
     """Set ``hand_threshold`` and ``metrics.hand_presence`` of a weights file, nothing else."""
-    stored = torch.load(path, map_location='cpu', weights_only=True)
-    stored['hand_threshold'] = float(threshold)
-    stored.setdefault('metrics', {})['hand_presence'] = record
-    torch.save(stored, path)
+    set_fields(path, {'hand_threshold': float(threshold)}, {'hand_presence': record})
 
 
 def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:

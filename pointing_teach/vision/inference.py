@@ -47,18 +47,12 @@ from pointing_teach.vision.colours import BINS as COLOUR_BINS
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
+from pointing_teach.vision.pointing_tests import limits as pointing_limits
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import finder_rule, load_weights, scene_from_dict
 
 CONFIDENCE_RADIUS_CELLS = 1.5
-# The localizer's max_attention_elsewhere that refuses no teach, its default: how far a network
-# spreads its attention is its own (the tests' tiny one puts most of it off the object), and a
-# refused right teach costs a round as a wrong one does (docs/vision.md).
-NO_SPLIT_TEST = 1.0
-# The localizer's hand_reach_px that refuses no teach, its default: where p_h puts the hand is
-# the network's own (weakly trained, no label says where the hand is).
-NO_REACH_TEST = (0.0, 0.0)
 COLOUR_DIM = COLOUR_BINS ** 3
 
 
@@ -151,6 +145,8 @@ class PointingModel:
         # Absent from files older than the hand-presence test: then the test is off.
         hand_threshold = info.get('hand_threshold')
         self.hand_threshold = None if hand_threshold is None else float(hand_threshold)
+        # The localizer's pointing tests (off where the file has none).
+        self.max_attention_elsewhere, self.hand_reach_px = pointing_limits(info)
         self.views = check_views(int(info['views']) if views is None else views)
         self.rule = finder_rule(info)
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')

@@ -22,6 +22,8 @@ Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`
 the turns it teaches at; the threshold is calibrated for it and the views), ``hand_threshold``
 (the hand-presence score below which teach sees no pointing hand,
 :mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
+``max_attention_elsewhere`` and ``hand_reach_px`` (the localizer's tests of a teach on another
+object, :mod:`~pointing_teach.vision.pointing_tests`; absent: off),
 ``other_rules`` (the same network's rules for other numbers of turns, each a dict of ``views``,
 the rule's fields and its own ``threshold``; ``load_weights(..., turns=N)`` reads one in place
 of the first; absent from older files), ``metrics`` (training and evaluation figures) and
@@ -56,6 +58,18 @@ def file_sha256(path: str) -> str:
         for block in iter(lambda: stream.read(1 << 20), b''):
             digest.update(block)
     return digest.hexdigest()
+
+
+def set_fields(path: str, fields: Dict[str, Any], metrics: Dict[str, Any]) -> None:
+    """Set top-level ``fields`` and ``metrics`` entries of a weights file, nothing else.
+
+    The state dict is untouched; the file's sha256 changes, so objects taught with it must be
+    taught again.
+    """
+    stored = torch.load(path, map_location='cpu', weights_only=True)
+    stored.update(fields)
+    stored.setdefault('metrics', {}).update(metrics)
+    torch.save(stored, path)
 
 
 def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
