@@ -17,10 +17,11 @@
 A search of the whole 640x480 view costs the model about ten times what a 158 px window does,
 so while the object is tracked only a window around where it is expected (its last place moved
 on by its last velocity) is warped and searched, and one twice as wide when that misses. The
-whole view is searched when both lose it and when nothing is tracked yet, on the frame itself;
-and every ``full_search_s`` in case the window holds on to a look-alike, on a worker thread
-beside the windows (its ~100 ms would cost a 30 fps camera three frames), the track moving to
-its answer when that differs.
+whole view is searched when both lose it and when nothing is tracked yet, on the frame itself
+(unless the track starts where a find just saw the object: :meth:`Tracker.start_from`); and
+every ``full_search_s`` in case the window holds on to a look-alike, on a worker thread beside
+the windows (its ~100 ms would cost a 30 fps camera three frames), the track moving to its
+answer when that differs.
 """
 
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -102,6 +103,18 @@ class Tracker:
         self._full_s = float('-inf')
         self._check = None  # a check still running is ignored
         self.tracking = False
+
+    def start_from(self, view_pixel: Tuple[float, float], seen_s: float) -> None:
+        """Begin where a whole-view find saw the object at time ``seen_s``, in view pixels.
+
+        The next step then searches a window there, not the whole view: ~10 times cheaper, so
+        a 30 fps camera loses no frames to the track's start. Where the object has moved
+        away the window and the wider one miss and that frame searches the whole view, as
+        without it; the periodic whole-view check is due ``full_search_s`` after the find.
+        """
+        self.reset()
+        self._position = np.array(view_pixel, dtype=float)
+        self._seen_s = self._full_s = float(seen_s)
 
     @property
     def checking(self) -> bool:

@@ -79,11 +79,11 @@ class Cell:
         for node in (self.localizer, self.finder, self.client):
             executor.add_node(node)
 
-    def show(self, rgb: np.ndarray, frame_id: str = 'camera_optical') -> None:
-        """Publish a frame and wait until both nodes hold it."""
+    def show(self, rgb: np.ndarray, frame_id: str = 'camera_optical', stamp=None) -> None:
+        """Publish a frame (stamped now by default) and wait until both nodes hold it."""
         msg = array_to_image(rgb, 'rgb8')
         msg.header.frame_id = frame_id
-        msg.header.stamp = self.client.get_clock().now().to_msg()
+        msg.header.stamp = stamp or self.client.get_clock().now().to_msg()
         before = [node.latest.received_at for node in (self.localizer, self.finder)]
 
         def arrived():
@@ -527,7 +527,16 @@ def test_with_a_calibration_teach_and_track_run_on_the_table_view(
     overlay = image_to_array(cell.received['localizer/attention'][-1])
     assert overlay.shape[:2] == (scene.view.size[1], scene.view.size[0])
 
+    # find_object, then track: the track starts from the find's answer, with a window.
+    cell.show(scene.frame(0), stamp=stamp_of(0))
+    assert cell.call('find_object').success
+    assert cell.spin_until(lambda: cell.received['finder/attention'], timeout=5.0)
+    assert image_to_array(cell.received['finder/attention'][-1]).shape[:2] == (
+        scene.view.size[1], scene.view.size[0])
+    cell.received['finder/attention'].clear()
     cell.finder.set_parameters([Parameter('track', value=True)])
+    assert cell.spin_until(lambda: cell.received['finder/attention'], timeout=5.0)
+    assert image_to_array(cell.received['finder/attention'][0]).shape[:2] == (158, 158)
     for index in range(1, 61):
         msg = array_to_image(scene.frame(index), 'rgb8')
         msg.header.stamp = stamp_of(index)

@@ -64,6 +64,28 @@ def test_the_tracker_follows_the_object_in_windows_and_reports_loss_and_recovery
     assert np.hypot(*(np.array(back.pixel) - scene.truth(26))) < 4.0
 
 
+def test_a_track_started_from_a_find_searches_a_window_first(model, scene):
+    feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
+    tracker = Tracker(model, window_px=158, full_search_s=10.0, background=False)
+    seen = scene.view.warp(scene.frame(1))
+    tracker.start_from(model.find(seen, feature).pixel, 1 / FPS)
+    steps = [tracker.step(scene.frame(index), feature, scene.view, model.threshold,
+                          index / FPS) for index in range(2, 6)]
+    assert [(step.found, step.whole_view) for step in steps] == [(True, False)] * 4
+    assert steps[0].event == 'found' and steps[0].searched.shape[:2] == (158, 158)
+    for index, step in enumerate(steps, 2):
+        assert np.hypot(*(np.array(step.pixel) - scene.truth(index))) < 4.0, index
+    # A start from where the object is not: both windows miss, and that frame searches the
+    # whole view and finds it.
+    size, there = np.array(scene.view.size), np.array(steps[-1].view_pixel)
+    far = np.where(there < size / 2, size - 60, 60)
+    assert np.abs(far - there).max() > 158 + 30, 'the wider window would reach the object'
+    tracker.start_from(tuple(far), 6 / FPS)
+    moved = tracker.step(scene.frame(7), feature, scene.view, model.threshold, 7 / FPS)
+    assert (moved.found, moved.whole_view, moved.event) == (True, True, 'found')
+    assert np.hypot(*(np.array(moved.pixel) - scene.truth(7))) < 4.0
+
+
 def test_the_whole_view_is_searched_again_after_full_search_s(model, scene):
     feature = model.teach(scene.view.warp(scene.frame(0, hand=True))).feature
     tracker = Tracker(model, window_px=158, full_search_s=0.09, background=False)
@@ -130,6 +152,7 @@ def test_benchmark_track_prints_rate_latency_and_losses(capsys):
     assert main(['track', '--camera', 'ideal', '--frames', '12', '--precision', 'float32']) == 0
     out = capsys.readouterr().out
     assert 'ideal camera 640x480 at 30 fps' in out and 'float32' in out and 'cpu ' in out
+    assert 'started from a find of the first frame' in out
     assert 'sustained' in out and 'after the first find (frame ' in out
     assert 'latency ms: median' in out and 'lost ' in out
 

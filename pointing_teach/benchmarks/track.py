@@ -17,10 +17,12 @@
 A simulated camera (straight-ish down, or tilted 30 degrees with a wide-angle lens) films a
 table where one object moves along an ellipse among still distractors. The frames are rendered
 first; then they are offered at the camera's rate in real time and the tracker takes the newest
-one each time it is free, as the node does: the rest are dropped. Printed: the sustained rate
-(frames tracked per second), the latency from a frame's arrival to its answer (median, p95),
-the time per tracked frame, drops, and the frames where the object was not found or found
-more than ``--max-error-px`` from the truth.
+one each time it is free, as the node does: the rest are dropped. The track starts, as after a
+``find_object``, from a whole-view find of the first frame made before the clock starts
+(``--start find``), or with a whole-view search on the clock (``--start search``). Printed:
+the sustained rate (frames tracked per second), the latency from a frame's arrival to its
+answer (median, p95), the time per tracked frame, drops, and the frames where the object was
+not found or found more than ``--max-error-px`` from the truth.
 """
 
 import argparse
@@ -35,6 +37,7 @@ import numpy as np
 import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
+from pointing_teach.object_centre import centre_or_peak
 from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
@@ -235,6 +238,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
     parser.add_argument('--seed', type=int, default=0, help='seed of the table layout')
+    parser.add_argument('--start', choices=('find', 'search'), default='find',
+                        help='find: the track starts where a find of the first frame saw the '
+                             'object, as find_object then track:=true does; search: with a '
+                             'whole-view search of the first frame, on the clock, as track:=true '
+                             'alone does (default: %(default)s)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -258,15 +266,26 @@ def run(args: argparse.Namespace) -> int:
     for frame in frames[:5]:  # warm-up: the first calls of each size allocate
         tracker.step(frame, taught.feature, scene.view, model.threshold, 0.0)
     tracker.reset()
-    result = run_paced(tracker, scene, frames, taught.feature, model.threshold,
-                       frame_light(teach_frame))
+    light = frame_light(teach_frame)
+    started = 'by a whole-view search'
+    if args.start == 'find':
+        seen = scene.view.warp(relit(frames[0], light))
+        found = model.find(seen, taught.feature)
+        if found.confidence >= model.threshold:
+            tracker.start_from(centre_or_peak(seen, found.pixel,
+                                              model.scene.object_size_px[1]), 0.0)
+            started = 'from a find of the first frame'
+        else:
+            started += ' (the find of the first frame found nothing)'
+    result = run_paced(tracker, scene, frames, taught.feature, model.threshold, light)
     tracked = len(result.indices)
     lost = sum(error > args.max_error_px for error in result.errors_px)
     found_errors = [error for error in result.errors_px if math.isfinite(error)]
     width, height = camera.size
     print('track benchmark: %s camera %dx%d at %g fps, view %dx%d at %.2f px/mm, object at '
-          '%g mm/s, %d frames' % (args.camera, width, height, args.fps, *scene.view.size,
-                                  scene.view.px_per_mm, args.speed_mm_s, args.frames))
+          '%g mm/s, %d frames, started %s' % (
+              args.camera, width, height, args.fps, *scene.view.size, scene.view.px_per_mm,
+              args.speed_mm_s, args.frames, started))
     print('cpu %s, %d torch threads, model %s %s, window %d px in %d of %d views, whole view '
           'every %g s' % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12],
                           model.precision, tracker.window_px, tracker.window_views,

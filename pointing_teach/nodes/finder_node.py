@@ -22,10 +22,11 @@ With ``track`` on it finds the object in every new camera frame and publishes ``
 for each frame it is found in: a window of ``track_window_px`` around where it was is searched
 (then one twice as wide), the whole view when the windows lose it, and every
 ``track_full_search_s`` on a worker thread beside the windows (the track moves where that check
-finds the object elsewhere). Each change of the track is published on ``finder/track_state``
-(std_msgs/String, latched) and logged, its first word one of ``found``, ``lost``, ``paused`` or
-``off``. Frames that arrive while one is being processed are dropped, all but the newest, and
-counted in the log's summary every 10 s.
+finds the object elsewhere). A track of the object the last ``find_object`` found starts from
+that answer, with a window, not a whole-view search. Each change of the track is published on
+``finder/track_state`` (std_msgs/String, latched) and logged, its first word one of ``found``,
+``lost``, ``paused`` or ``off``. Frames that arrive while one is being processed are dropped,
+all but the newest, and counted in the log's summary every 10 s.
 """
 
 import time
@@ -49,7 +50,7 @@ from pointing_teach.object_centre import centre_or_peak
 from pointing_teach.overlays import draw_find_overlay
 from pointing_teach.relight import relit
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
-    DEFAULT_WINDOW_VIEWS, Tracker
+    DEFAULT_WINDOW_VIEWS, Tracker, View
 from pointing_teach.vision.inference import FindResult
 from pointing_teach.vision.model import RECEPTIVE_FIELD
 
@@ -101,6 +102,9 @@ class FinderNode(ModelNode):
         self._tracker = Tracker(
             self.model, window_views=int(self.get_parameter('track_window_views').value))
         self._tracking = False
+        # The last find_object's answer, (object, view, view pixel, frame time) or None if it
+        # found nothing: a track of that object starts there.
+        self._found_at: Optional[Tuple[str, View, Tuple[float, float], float]] = None
         self._state = ('off', '')
         self._track_state.publish(String(data='off'))
         # Woken by each new frame while tracking, in the model's group: frames keep arriving
@@ -170,6 +174,7 @@ class FinderNode(ModelNode):
         pixel = view.view_to_image([answer])[0]
         threshold = self.threshold
         found = result.confidence >= threshold
+        self._found_at = (target.id, view, answer, frame_time_s(image)) if found else None
         if found:
             self._pixel.publish(self.pixel_message(image.header, pixel))
         self.publish_overlay(self._overlay, lambda: draw_find_overlay(seen, result, found),
@@ -220,6 +225,8 @@ class FinderNode(ModelNode):
         if target.id != self._track_target or view != self._track_view:
             self._tracker.reset()
             self._track_target, self._track_view = target.id, view
+            if self._found_at is not None and self._found_at[:2] == (target.id, view):
+                self._tracker.start_from(*self._found_at[2:])
         self._tracker.full_search_s = float(self.get_parameter('track_full_search_s').value)
         self._tracker.window_px = int(self.get_parameter('track_window_px').value)
         self._tracker.centre = bool(self.get_parameter('centre_on_object').value)
