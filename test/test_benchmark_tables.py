@@ -76,6 +76,22 @@ def test_benchmark_tables_prints_the_shares_and_writes_the_rounds(tmp_path, caps
                                and 30 <= r['hand_distance'] <= 100)
 
 
+def test_benchmark_tables_chooses_the_pointing_tests_with_them_off(tmp_path, capsys):
+    path = tmp_path / 'tables.json'
+    assert main(['tables', '--rounds', '2', '--choose-pointing-tests', '--hand-reach', '500',
+                 '501', '--json', str(path)]) == 0
+    out = capsys.readouterr().out
+    # Taught with the tests off, whatever the options: the unreachable reach refuses nothing.
+    assert "(at most 1.00 off the object) or an object out of the hand's reach (0-0 px) 0.0 %" \
+        in out and '(--repoint 0)' in out
+    chosen = json.loads(path.read_text())['summary']['pointing_tests']
+    assert 'pointing tests chosen on the 2 teaches with the hand seen' in out
+    assert ('--write --max-attention-elsewhere %g --hand-reach %g %g'
+            % (chosen['max_attention_elsewhere'], *chosen['hand_reach_px'])) in out
+    assert chosen['chosen_on'] == ('benchmark tables --choose-pointing-tests, train split, '
+                                   'seeds 0-1')
+
+
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):
     assert main(['tables', '--rounds', '1', '--max-attention-elsewhere', '0']) == 0
     assert 'taught on the target 0.0 % of rounds' in capsys.readouterr().out

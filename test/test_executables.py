@@ -69,3 +69,16 @@ def test_sigusr1_prints_every_threads_stack_and_the_node_goes_on(tmp_path):
     # Every thread's stack, the main one's from the entry point down.
     assert 'pointing_teach/executables.py' in camera.output
     assert 'Traceback' not in camera.output
+
+
+def test_a_refused_parameter_override_is_one_line_and_exit_1(tmp_path):
+    env = dict(os.environ, ROS_HOME=str(tmp_path))
+    script = pathlib.Path(sys.executable).with_name('camera')
+    result = subprocess.run([str(script), '--ros-args', '-p', 'source:=synthetic', '-p',
+                             'width:=wide'], env=env, capture_output=True, text=True,
+                            timeout=60)
+    output = result.stdout + result.stderr
+    assert result.returncode == 1, output
+    assert "error: parameter width refused: Trying to set parameter 'width' to 'wide' of type " \
+        "'STRING', expecting type 'INTEGER'; --help lists the parameters" in output
+    assert 'Traceback' not in output

@@ -396,8 +396,11 @@ def test_a_teach_whose_object_lies_out_of_the_hands_reach_is_refused_and_nothing
     assert " px from the hand in the model's view, outside the 5000-5001 px a hand points " \
         'across' in refused.message and refused.message.endswith('and teach again')
     assert not (tmp_path / 'objects').exists() or not list((tmp_path / 'objects').iterdir())
-    cell.localizer.set_parameters([Parameter('hand_reach_px', value=[1.0])])
-    assert 'hand_reach_px needs two values' in cell.call('teach_object').message
+    # A one-value reach is refused when set, and the one before stays.
+    result = cell.localizer.set_parameters([Parameter('hand_reach_px', value=[1.0])])[0]
+    assert not result.successful
+    assert 'two distances, near and far' in result.reason and '[0.0, 0.0] turns' in result.reason
+    assert list(cell.localizer.get_parameter('hand_reach_px').value) == [5000.0, 5001.0]
     cell.localizer.set_parameters([Parameter('hand_reach_px', value=[0.0, 5000.0])])
     assert cell.call('teach_object').success
 

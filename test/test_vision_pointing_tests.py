@@ -76,3 +76,19 @@ def test_the_shipped_weights_carry_the_limits_chosen_on_the_training_split():
     assert (model.max_attention_elsewhere, model.hand_reach_px) == (0.45, (30.0, 100.0))
     _, info = load_weights()
     assert 'training split' in info['metrics']['pointing_tests']['chosen_on']
+
+
+def test_the_limits_are_chosen_from_the_quantiles_of_teaches_on_the_target_rounded_out():
+    elsewhere = [index / 1000 for index in range(400)]  # 0 to 0.399: 1 % above 0.395
+    distances = [30.0 + index / 10 for index in range(400)] + [3.0, 140.0]
+    most, reach = pointing_tests.choose(elsewhere + [0.0, 0.0], distances)
+    assert most == 0.4
+    assert reach == (30.0, 70.0)  # quantiles 30.04 and 69.8: outwards to 10 px
+    # A refused share of nothing keeps every teach inside, the far outliers too.
+    assert pointing_tests.choose(elsewhere + [0.0, 0.0], distances, 0.0) == (0.4, (0.0, 140.0))
+    assert pointing_tests.choose([0.97], [50.0])[0] == 1.0  # never above no test
+
+
+def test_choosing_without_teaches_on_the_target_is_refused():
+    with pytest.raises(ValueError, match='got 0 attention shares and 0 hand distances'):
+        pointing_tests.choose([], [])

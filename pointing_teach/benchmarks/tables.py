@@ -47,7 +47,7 @@ from pointing_teach.vision import assets
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import PRECISIONS
-from pointing_teach.vision.pointing_tests import check as check_pointing_tests
+from pointing_teach.vision import pointing_tests
 from pointing_teach.vision.pointing_tests import NO_REACH_TEST, NO_SPLIT_TEST
 from pointing_teach.vision.weights_io import WeightsError
 
@@ -109,8 +109,8 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
                 break
         frame = world.render()
         taught = model.teach(view.warp(frame))
-        accepted = (taught.hand_seen and not taught.split(settings.max_attention_elsewhere)
-                    and not taught.out_of_reach(settings.hand_reach_px))
+        accepted = taught.hand_seen and not pointing_tests.refusal(
+            taught, settings.max_attention_elsewhere, settings.hand_reach_px, taught.pixel)
         if accepted:
             break
     teach_light, teach_exposure = frame_light(frame), world.light.exposure
@@ -181,6 +181,32 @@ def summary(rounds: List[TableRound], hand_threshold: Optional[float]) -> Dict[s
     }
 
 
+def choose_pointing_tests(rounds: List[TableRound], args: argparse.Namespace) -> Dict:
+    """Choose the pointing tests on rounds taught with them off; print them and what they do."""
+    teaches = [r for r in rounds if r.hand_seen]
+    right = [r for r in teaches if r.teach_error_mm <= r.size_mm / 2]
+    most, reach = pointing_tests.choose([r.attention_elsewhere for r in right],
+                                        [r.hand_distance for r in right])
+
+    def refused(r: TableRound) -> bool:
+        return r.attention_elsewhere > most or not reach[0] <= r.hand_distance <= reach[1]
+
+    wrong = [r for r in teaches if r not in right]
+    chosen_on = 'benchmark tables --choose-pointing-tests, %s split, seeds %d-%d' % (
+        args.split, rounds[0].seed, rounds[-1].seed)
+    print('pointing tests chosen on the %d teaches with the hand seen (%d on the target, %d on '
+          'another object): max_attention_elsewhere %g, hand_reach_px %g-%g; they refuse %d of '
+          'the %d on the target (%.1f %%) and %d of the %d on another object'
+          % (len(teaches), len(right), len(wrong), most, *reach, sum(map(refused, right)),
+             len(right), 100.0 * sum(map(refused, right)) / len(right),
+             sum(map(refused, wrong)), len(wrong)))
+    print('store them: python -m pointing_teach.vision.pointing_tests --weights %s --write '
+          "--max-attention-elsewhere %g --hand-reach %g %g --chosen-on '%s'"
+          % (args.weights or 'WEIGHTS', most, *reach, chosen_on))
+    return {'max_attention_elsewhere': most, 'hand_reach_px': list(reach),
+            'chosen_on': chosen_on}
+
+
 def realistic_setup(model: PointingModel) -> Tuple[VirtualCamera, TableView, Realism]:
     """Return sim_cell's realistic camera, its table view as the nodes build it, its Realism."""
     camera = VirtualCamera.mounted(Mount())
@@ -223,6 +249,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
     parser.add_argument('--json', help='write the rounds and the summary to this file')
+    parser.add_argument('--choose-pointing-tests', action='store_true',
+                        help="teach with the localizer's pointing tests off and the hand "
+                             'pointing once, then print the limits chosen on the teaches on '
+                             'the target (pointing_tests.choose) and the command that stores '
+                             'them in the weights file: for weights of your own')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -243,8 +274,10 @@ def run(args: argparse.Namespace) -> int:
     most = (model.max_attention_elsewhere if args.max_attention_elsewhere is None
             else args.max_attention_elsewhere)
     reach = model.hand_reach_px if args.hand_reach is None else tuple(args.hand_reach)
+    if args.choose_pointing_tests:
+        most, reach, args.repoint = NO_SPLIT_TEST, NO_REACH_TEST, 0
     try:
-        check_pointing_tests(most, reach)
+        pointing_tests.check(most, reach)
     except ValueError as error:
         sys.stderr.write('benchmark tables: error: %s\n' % error)
         return 2
@@ -278,6 +311,12 @@ def run(args: argparse.Namespace) -> int:
           'error when found: median %.2f, p95 %.2f, max %.2f mm' % (
               figures['picked'], figures['picked_first_pointing'], figures['error_mm_median'],
               figures['error_mm_p95'], figures['error_mm_max']))
+    if args.choose_pointing_tests:
+        try:
+            figures['pointing_tests'] = choose_pointing_tests(rounds, args)
+        except ValueError as error:
+            sys.stderr.write('benchmark tables: error: %s\n' % error)
+            return 1
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump({'summary': figures, 'rounds': [

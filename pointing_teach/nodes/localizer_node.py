@@ -30,10 +30,11 @@ same message as teach gives.
 
 import json
 import math
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, List, Optional
 
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import FloatingPointRange, SetParametersResult
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from pointing_teach.library import LibraryError, validate_id
@@ -45,7 +46,7 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.overlays import crop_around, draw_teach_overlay
 from pointing_teach.relight import frame_light
-from pointing_teach.vision.inference import TeachResult
+from pointing_teach.vision import pointing_tests
 
 
 PARAMETERS: ParameterTable = {
@@ -80,6 +81,8 @@ class LocalizerNode(ModelNode):
 
     def __init__(self, model=None, **kwargs) -> None:
         super().__init__('localizer', model=model, **kwargs)
+        # Before the declaration: a -p override is checked as a later set is.
+        self.add_on_set_parameters_callback(self._check_parameters)
         declare_parameters(self, PARAMETERS, {
             'hand_threshold': (math.nan if self.model.hand_threshold is None
                                else self.model.hand_threshold),
@@ -121,7 +124,9 @@ class LocalizerNode(ModelNode):
             self.get_logger().info(response.message)
             return response
         pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
-        refusal = self._pointing_refusal(result, pixel)
+        refusal = pointing_tests.refusal(
+            result, float(self.get_parameter('max_attention_elsewhere').value),
+            list(self.get_parameter('hand_reach_px').value), pixel)
         if refusal:
             response.success, response.message = False, refusal
             self.get_logger().info(response.message)
@@ -149,24 +154,17 @@ class LocalizerNode(ModelNode):
         self.get_logger().info(response.message)
         return response
 
-    def _pointing_refusal(self, result: TeachResult, pixel: Tuple[float, float]) -> str:
-        """Return why the teach does not show what the hand points at, or '' where it does."""
-        again = 'point again, straight at the object and close to it, and teach again'
-        most = float(self.get_parameter('max_attention_elsewhere').value)
-        if result.split(most):
-            return ('the hand points between objects: %.0f %% of the attention lies off the '
-                    'object at pixel (%.1f, %.1f) (at most %.0f %%): %s' % (
-                        100 * result.attention_elsewhere, pixel[0], pixel[1], 100 * most, again))
-        reach = list(self.get_parameter('hand_reach_px').value)
-        if len(reach) != 2:
-            return ('hand_reach_px needs two values, near and far, not %d: set it to [0.0, 0.0] '
-                    'to turn the test off' % len(reach))
-        if result.out_of_reach(reach):
-            return ('the object found at pixel (%.1f, %.1f) lies %.0f px from the hand in the '
-                    "model's view, outside the %g-%g px a hand points across (it found the hand "
-                    'itself, or an object beyond the one meant): %s' % (
-                        pixel[0], pixel[1], result.hand_distance, reach[0], reach[1], again))
-        return ''
+    @staticmethod
+    def _check_parameters(parameters: List[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'hand_reach_px':
+                try:
+                    pointing_tests.check(pointing_tests.NO_SPLIT_TEST, list(parameter.value))
+                except (TypeError, ValueError) as error:
+                    return SetParametersResult(
+                        successful=False,
+                        reason='%s; [0.0, 0.0] turns the test off' % error)
+        return SetParametersResult(successful=True)
 
     def _list(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         listing = self.library.listing()

@@ -22,7 +22,8 @@ import time
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
-from rclpy.exceptions import InvalidHandle
+from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
+                              InvalidParameterValueException)
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
 from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -231,6 +232,13 @@ def _spin_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[st
             raise
     except StartupError as error:
         print('error: %s' % error, flush=True)
+        return 1
+    except (InvalidParameterValueException, InvalidParameterTypeException) as error:
+        # A -p override that the node refuses (out of its range, of another type). rclpy's
+        # message is "text[. Reason: why]: name".
+        text, name = str(error).rsplit(': ', 1)
+        print('error: parameter %s refused: %s; --help lists the parameters, their types and '
+              'ranges' % (name, text.split('Reason: ')[-1]), flush=True)
         return 1
     finally:
         if spinning is not None:

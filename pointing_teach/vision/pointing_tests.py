@@ -28,13 +28,22 @@ again).
 """
 
 import argparse
+import math
 import sys
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, TYPE_CHECKING
+
+import numpy as np
 
 from pointing_teach.vision.weights_io import load_weights, set_fields, SHIPPED, WeightsError
 
+if TYPE_CHECKING:  # inference reads the limits from here
+    from pointing_teach.vision.inference import TeachResult
+
 NO_SPLIT_TEST = 1.0  # the share of the attention off the object that refuses no teach
 NO_REACH_TEST = (0.0, 0.0)  # an empty reach, which refuses no teach
+# Each test may refuse about this share of the teaches on the pointed-at object, at each end.
+REFUSED_SHARE = 0.01
+SPLIT_STEP, REACH_STEP_PX = 0.05, 10.0  # the limits are rounded outwards to these
 
 
 def limits(info: Dict[str, object]) -> Tuple[float, Tuple[float, float]]:
@@ -51,6 +60,48 @@ def check(most_elsewhere: float, reach_px: Sequence[float]) -> None:
     if len(reach_px) != 2 or min(reach_px) < 0.0:
         raise ValueError('hand_reach_px is two distances, near and far, of 0 px or more, not %s'
                          % list(reach_px))
+
+
+def refusal(result: 'TeachResult', most_elsewhere: float, reach_px: Sequence[float],
+            pixel: Tuple[float, float]) -> str:
+    """Return why the teach does not show what the hand points at, or '' where it does.
+
+    ``pixel`` is where the object found lies, as the person sees it (camera pixels).
+    """
+    again = 'point again, straight at the object and close to it, and teach again'
+    if result.split(most_elsewhere):
+        return ('the hand points between objects: %.0f %% of the attention lies off the object '
+                'at pixel (%.1f, %.1f) (at most %.0f %%): %s' % (
+                    100 * result.attention_elsewhere, pixel[0], pixel[1], 100 * most_elsewhere,
+                    again))
+    if result.out_of_reach(reach_px):
+        return ('the object found at pixel (%.1f, %.1f) lies %.0f px from the hand in the '
+                "model's view, outside the %g-%g px a hand points across (it found the hand "
+                'itself, or an object beyond the one meant): %s' % (
+                    pixel[0], pixel[1], result.hand_distance, reach_px[0], reach_px[1], again))
+    return ''
+
+
+def choose(elsewhere: Sequence[float], hand_distances: Sequence[float],
+           refused_share: float = REFUSED_SHARE) -> Tuple[float, Tuple[float, float]]:
+    """Return (max_attention_elsewhere, hand_reach_px) from teaches on the pointed-at object.
+
+    ``elsewhere`` and ``hand_distances`` are those teaches' ``attention_elsewhere`` and
+    ``hand_distance`` (view px), on training-split tables with both tests off. The split limit
+    is their ``1 - refused_share`` quantile rounded up to 0.05; the reach runs from their
+    ``refused_share`` quantile to their ``1 - refused_share`` one, rounded out to 10 px. With
+    the shipped network's training-split teaches this gives its 0.45 and 30-100 px.
+    """
+    if not len(elsewhere) or len(elsewhere) != len(hand_distances):
+        raise ValueError('the pointing tests are chosen on teaches on the pointed-at object: '
+                         'got %d attention shares and %d hand distances'
+                         % (len(elsewhere), len(hand_distances)))
+    split = np.quantile(np.asarray(elsewhere, np.float64), 1.0 - refused_share)
+    near, far = np.quantile(np.asarray(hand_distances, np.float64),
+                            [refused_share, 1.0 - refused_share])
+    most = min(NO_SPLIT_TEST, round(math.ceil(split / SPLIT_STEP - 1e-9) * SPLIT_STEP, 2))
+    return most, (math.floor(near / REACH_STEP_PX) * REACH_STEP_PX,
+                  math.ceil(far / REACH_STEP_PX) * REACH_STEP_PX)
 
 
 def write(path: str, most_elsewhere: float, reach_px: Sequence[float], chosen_on: str) -> None:
