@@ -89,8 +89,9 @@ def choose(elsewhere: Sequence[float], hand_distances: Sequence[float],
     ``elsewhere`` and ``hand_distances`` are those teaches' ``attention_elsewhere`` and
     ``hand_distance`` (view px), on training-split tables with both tests off. The split limit
     is their ``1 - refused_share`` quantile rounded up to 0.05; the reach runs from their
-    ``refused_share`` quantile to their ``1 - refused_share`` one, rounded out to 10 px. With
-    the shipped network's training-split teaches this gives its 0.45 and 30-100 px.
+    ``refused_share`` quantile to their ``1 - refused_share`` one, rounded out to 10 px. On the
+    shipped network's teaches of world seeds 7000-7599 this gives 0.5 and its 30-100 px (its
+    0.45 is the lowest step refusing under 1 % in both worlds, on more teaches: docs/vision.md).
     """
     if not len(elsewhere) or len(elsewhere) != len(hand_distances):
         raise ValueError('the pointing tests are chosen on teaches on the pointed-at object: '
