@@ -238,7 +238,12 @@ class ObjectLibrary:
         The default is :func:`default_library_dir`.
         """
         self.directory = pathlib.Path(directory) if directory else default_library_dir()
-        self.directory.mkdir(mode=DIRECTORY_MODE, parents=True, exist_ok=True)
+        try:
+            self.directory.mkdir(mode=DIRECTORY_MODE, parents=True, exist_ok=True)
+        except OSError as error:
+            raise LibraryError('cannot make the object library folder %s: %s; choose a folder '
+                               'you may write (library_dir)' % (
+                                   self.directory, error.strerror or error)) from None
         self._index: Dict[str, _Entry] = {}
         self._index_lock = threading.Lock()
 

@@ -377,3 +377,11 @@ def test_rename_keeps_the_record_and_refuses_a_taken_id(tmp_path):
     with pytest.raises(ValueError, match='not allowed'):
         lib.rename('mug', '../mug')
     assert np.array_equal(lib.load('mug').feature, feature(2))
+
+
+def test_a_library_folder_that_cannot_be_made_is_one_clear_error(tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('not a folder')
+    with pytest.raises(library.LibraryError, match='cannot make the object library folder .*'
+                       'a_file/objects: Not a directory; choose a folder you may write'):
+        ObjectLibrary(blocker / 'objects')

@@ -250,3 +250,8 @@ def test_evaluate_robustness_writes_every_condition(tmp_path, capsys) -> None:
                                                        'noise_6', 'everything'))
     printed = capsys.readouterr().out
     assert 'turned 90 deg' in printed and '4 pairs per condition' in printed
+
+
+def test_evaluate_refuses_no_samples_in_one_line(capsys):
+    assert evaluate.main(['--samples', '0']) == 2
+    assert capsys.readouterr().err == 'evaluate: error: --samples must be at least 1, not 0\n'

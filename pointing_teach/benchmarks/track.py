@@ -247,6 +247,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the sustained rate, latency, drops and losses of a paced tracking run."""
+    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0:
+        sys.stderr.write('benchmark track: error: --frames must be at least 1, --fps above 0 '
+                         'and --speed-mm-s at least 0\n')
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     try:

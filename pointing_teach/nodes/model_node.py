@@ -29,7 +29,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Header
 
-from pointing_teach.library import default_library_dir, ObjectLibrary
+from pointing_teach.library import default_library_dir, LibraryError, ObjectLibrary
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_publisher import ImagePublisher
 from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
@@ -95,7 +95,10 @@ class ModelNode(GuardedNode):
         declare_parameters(self, MODEL_PARAMETERS)
         self.model = model if model is not None else self._load_model()
         library_dir = str(self.get_parameter('library_dir').value) or default_library_dir()
-        self.library = ObjectLibrary(library_dir)
+        try:
+            self.library = ObjectLibrary(library_dir)
+        except LibraryError as error:
+            raise StartupError(str(error)) from None
         self.inference_group = MutuallyExclusiveCallbackGroup()
         self.latest = LatestImage(self)
         self._view_key: Optional[tuple] = None

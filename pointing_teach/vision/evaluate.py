@@ -269,6 +269,9 @@ def run(args: argparse.Namespace) -> Dict[str, object]:
 def main(argv: Optional[List[str]] = None) -> int:
     """Run ``evaluate``; errors are one line on stderr and exit status 1."""
     args = parse_args(argv)
+    if args.samples < 1:
+        sys.stderr.write('evaluate: error: --samples must be at least 1, not %d\n' % args.samples)
+        return 2
     torch.set_num_threads(min(2, torch.get_num_threads()))
     try:
         results = run(args)
