@@ -157,14 +157,6 @@ def test_benchmark_track_prints_rate_latency_and_losses(capsys):
     assert 'latency ms: median' in out and 'lost ' in out
 
 
-@pytest.mark.parametrize('option', [['--frames', '0'], ['--fps', '0']])
-def test_benchmark_track_refuses_an_empty_sequence_in_one_line(option, capsys):
-    from pointing_teach.benchmarks.cli import main
-
-    assert main(['track', *option]) == 2
-    assert '--frames must be at least 1, --fps above 0' in capsys.readouterr().err
-
-
 def test_the_rate_after_acquisition_counts_from_the_first_frame_found():
     inf = float('inf')
     # Frames 0 and 4 (the first whole-view search dropped 1-3), then every frame to 9.

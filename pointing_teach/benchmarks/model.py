@@ -68,6 +68,10 @@ def timings(call: Callable[[], object], runs: int, warmup: int) -> List[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Print one row per (size, operation): median and p95 ms per frame."""
+    if args.runs < 1 or args.warmup < 0:
+        sys.stderr.write('benchmark model: error: --runs must be at least 1 and --warmup at '
+                         'least 0\n')
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
