@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``benchmark transport`` and ``benchmark services`` run end to end and print their tables.
+"""``benchmark transport``, ``services`` and ``track-ros`` run end to end and print their figures.
 
 Short runs: these check that the commands work, not the figures.
 """
@@ -47,3 +47,13 @@ def test_services_times_both_calls_at_both_sizes(tmp_path):
     calls = [line.split()[:2] for line in out.splitlines()[2:]]
     assert calls == [['158x158', 'teach'], ['158x158', 'find'], ['640x480', 'teach'],
                      ['640x480', 'find']]
+
+
+def test_track_ros_has_the_finder_process_track_from_the_find_over_ros(tmp_path):
+    out = _benchmark('track-ros', '--frames', '20', '--precision', 'float32', cwd=tmp_path)
+    assert 'the finder node as its own process' in out
+    assert 'before the sequence: tracked: found at pixel' in out
+    answered = int(out.split('answered ')[1].split('(')[1].split(' of 20')[0])
+    assert answered >= 5, out  # a 2-core machine under test load still keeps up with most
+    assert 'lost 0 of %d answers' % answered in out, out
+    assert 'track states: off, found, off' in out

@@ -33,6 +33,7 @@ SUBCOMMANDS = {
     'transport': 'pointing_teach.benchmarks.transport',
     'intrinsics': 'pointing_teach.benchmarks.intrinsics',
     'track': 'pointing_teach.benchmarks.track',
+    'track-ros': 'pointing_teach.benchmarks.track_ros',
     'tables': 'pointing_teach.benchmarks.tables',
 }
 DEFAULT = 'model'

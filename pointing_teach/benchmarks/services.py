@@ -100,7 +100,8 @@ def _start_nodes(args: argparse.Namespace, library: str, log_dir: str) -> List[s
     return processes
 
 
-def _stop_nodes(processes: List[subprocess.Popen]) -> None:
+def stop_nodes(processes: List[subprocess.Popen]) -> None:
+    """Stop the node processes: SIGTERM, then SIGKILL for one that has not ended in 15 s."""
     for process in processes:
         process.terminate()
     for process in processes:
@@ -231,7 +232,7 @@ def _measure(args: argparse.Namespace, model) -> Dict[Tuple, Tuple[List[float], 
             if client is not None:
                 client.close()
             rclpy.try_shutdown()
-            _stop_nodes(processes)
+            stop_nodes(processes)
     return times
 
 
