@@ -6,6 +6,7 @@ finder:
     device: auto             # where the model runs: auto (a CUDA GPU if any), cpu, cuda, cuda:N
     turns: 0                 # objects taught at 1 or 12 turns (lying any way round); 0: the file's first, 1;
                              # the localizer and the finder need the same
+    threads: 0               # torch CPU threads, 0: one a core; 1 on a 2-core machine tracks every frame
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects, shared with the localizer
     object: ''               # id to find; empty: the most recently taught object
     match_light: true        # scale frames to the light the object was taught in (exposure drift)

@@ -6,6 +6,7 @@ localizer:
     device: auto             # where the model runs: auto (a CUDA GPU if any), cpu, cuda, cuda:N
     turns: 0                 # objects taught at 1 or 12 turns (lying any way round); 0: the file's first, 1;
                              # the localizer and the finder need the same
+    threads: 0               # torch CPU threads, 0: one a core
     library_dir: ''          # empty: $ROS_HOME/pointing_teach/objects (ROS_HOME: ~/.ros)
     label: ''                # id of the next taught object; empty: object-1, object-2, ...
     exemplar_crop_px: 48     # side of the exemplar crop stored with each object

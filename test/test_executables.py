@@ -82,3 +82,12 @@ def test_a_refused_parameter_override_is_one_line_and_exit_1(tmp_path):
     assert "error: parameter width refused: Trying to set parameter 'width' to 'wide' of type " \
         "'STRING', expecting type 'INTEGER'; --help lists the parameters" in output
     assert 'Traceback' not in output
+
+
+def test_the_threads_parameter_sets_the_models_torch_threads(tmp_path):
+    env = dict(os.environ, ROS_HOME=str(tmp_path))
+    with Running('finder', ['--ros-args', '-p', 'threads:=1', '-p', 'precision:=float32'],
+                 env) as finder:
+        finder.wait_for('float32 backbone on cpu (1 thread)', timeout=90.0)
+        finder.process.send_signal(signal.SIGINT)
+        assert finder.process.wait(timeout=20) == 0, finder.output

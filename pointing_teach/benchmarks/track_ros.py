@@ -58,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--precision', choices=PRECISIONS, default='auto',
                         help="the finder's precision parameter (default: %(default)s)")
+    parser.add_argument('--threads', type=int, default=0,
+                        help="the finder's threads parameter: torch threads, 0 for torch's "
+                             'choice (default: %(default)s)')
     parser.add_argument('--frames', type=int, default=300, help='frames of the sequence')
     parser.add_argument('--fps', type=float, default=30.0, help='camera rate, Hz')
     parser.add_argument('--speed-mm-s', type=float, default=80.0,
@@ -73,7 +76,7 @@ def _start_finder(args: argparse.Namespace, scratch: str, object_size_mm: float)
     parameters = ['-p', 'library_dir:=' + os.path.join(scratch, 'objects'),
                   '-p', 'calibration_file:=' + os.path.join(scratch, 'calibration.yaml'),
                   '-p', 'object:=' + OBJECT_ID, '-p', 'object_size_mm:=%g' % object_size_mm,
-                  '-p', 'precision:=' + args.precision]
+                  '-p', 'precision:=' + args.precision, '-p', 'threads:=%d' % args.threads]
     if args.weights:
         parameters += ['-p', 'weights:=' + os.path.abspath(args.weights)]
     code = 'import sys; from pointing_teach.nodes.finder_node import main; sys.exit(main())'
@@ -213,9 +216,9 @@ def run(args: argparse.Namespace) -> int:
     from pointing_teach.relight import frame_light
     from pointing_teach.vision.inference import PointingModel
 
-    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0:
+    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0 or args.threads < 0:
         sys.stderr.write('benchmark track-ros: error: --frames must be at least 1, --fps above '
-                         '0 and --speed-mm-s at least 0\n')
+                         '0, --speed-mm-s and --threads at least 0\n')
         return 2
     try:
         model = PointingModel.load(args.weights, precision=args.precision)
@@ -254,8 +257,9 @@ def run(args: argparse.Namespace) -> int:
     print('track-ros benchmark: the finder node as its own process, tilted camera 640x480 at '
           '%g fps, object at %g mm/s, %d frames; before the sequence: %s'
           % (args.fps, args.speed_mm_s, args.frames, found))
-    print("cpu %s, model %s, precision %s (the finder's log names what it runs)"
-          % (cpu_model(), model.weights_sha256[:12], args.precision))
+    print("cpu %s, model %s, precision %s, threads %s (the finder's log names what it runs)"
+          % (cpu_model(), model.weights_sha256[:12], args.precision,
+             args.threads or "torch's choice"))
     print('answered %.1f per second (%d of %d frames; %d taken over by a newer frame)'
           % (len(errors) / duration, len(errors), args.frames, args.frames - len(errors)))
     print('latency from publication to answer ms: median %.1f, p95 %.1f'

@@ -28,6 +28,7 @@ import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Header
+import torch
 
 from pointing_teach.library import default_library_dir, LibraryError, ObjectLibrary
 from pointing_teach.nodes.guard import GuardedNode
@@ -56,6 +57,11 @@ MODEL_PARAMETERS: ParameterTable = {
               'number the weights file has a rule for (the shipped: 1 or 12), 0 for its first; '
               'the localizer and the finder need the same', {
                   **READ_ONLY, 'integer_range': [IntegerRange(from_value=0, to_value=360)]}),
+    'threads': (0, "Torch's CPU threads for the model, 0 for torch's choice (one a core); on a "
+                '2-core machine 1 lets the finder track every frame of a 30 fps camera (the '
+                'tracking window and the whole-view check then each keep a core), and makes a '
+                'whole-view find about 1.5 times slower', {
+                    **READ_ONLY, 'integer_range': [IntegerRange(from_value=0, to_value=1024)]}),
     'library_dir': ('', 'Directory of taught objects (empty = $ROS_HOME/pointing_teach/objects, '
                     'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
     'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
@@ -106,6 +112,9 @@ class ModelNode(GuardedNode):
         self._view_note = ''
 
     def _load_model(self) -> PointingModel:
+        threads = int(self.get_parameter('threads').value)
+        if threads:
+            torch.set_num_threads(threads)
         path = str(self.get_parameter('weights').value) or None
         turns = int(self.get_parameter('turns').value) or None
         try:
