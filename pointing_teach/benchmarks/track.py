@@ -213,6 +213,24 @@ def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
     return run
 
 
+def add_sequence_arguments(parser: argparse.ArgumentParser, frames: int) -> None:
+    """Add the options of the moving-object sequence, shared with ``benchmark track-ros``."""
+    parser.add_argument('--frames', type=int, default=frames, help='frames of the sequence')
+    parser.add_argument('--fps', type=float, default=30.0, help='camera rate, Hz')
+    parser.add_argument('--speed-mm-s', type=float, default=80.0,
+                        help='speed of the moving object, mm/s')
+    parser.add_argument('--max-error-px', type=float, default=8.0,
+                        help='a frame found farther than this from the truth counts as lost')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the table layout')
+
+
+def sequence_problem(args: argparse.Namespace) -> str:
+    """Return what is wrong with the sequence's options, or '' where nothing is."""
+    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0:
+        return '--frames must be at least 1, --fps above 0 and --speed-mm-s at least 0'
+    return ''
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of the tracking benchmark."""
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
@@ -221,10 +239,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--camera', choices=sorted(CAMERAS), default='tilted',
                         help='ideal: 6 degrees, no lens distortion; tilted: 30 degrees, a '
                              'wide-angle lens (default: %(default)s)')
-    parser.add_argument('--frames', type=int, default=240, help='frames of the sequence')
-    parser.add_argument('--fps', type=float, default=30.0, help='camera rate, Hz')
-    parser.add_argument('--speed-mm-s', type=float, default=80.0,
-                        help='speed of the moving object, mm/s')
+    add_sequence_arguments(parser, frames=240)
     parser.add_argument('--object-size-mm', type=float, default=16.25,
                         help="the objects' size and the table view's object_size_mm")
     parser.add_argument('--window-px', type=int, default=DEFAULT_WINDOW_PX,
@@ -233,11 +248,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the finder's track_window_views")
     parser.add_argument('--full-search-s', type=float, default=DEFAULT_FULL_SEARCH_S,
                         help="the finder's track_full_search_s")
-    parser.add_argument('--max-error-px', type=float, default=8.0,
-                        help='a frame found farther than this from the truth counts as lost')
     parser.add_argument('--threads', type=int, default=None,
                         help="torch threads (default: torch's own choice)")
-    parser.add_argument('--seed', type=int, default=0, help='seed of the table layout')
     parser.add_argument('--start', choices=('find', 'search'), default='find',
                         help='find: the track starts where a find of the first frame saw the '
                              'object, as find_object then track:=true does; search: with a '
@@ -247,9 +259,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the sustained rate, latency, drops and losses of a paced tracking run."""
-    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0:
-        sys.stderr.write('benchmark track: error: --frames must be at least 1, --fps above 0 '
-                         'and --speed-mm-s at least 0\n')
+    if sequence_problem(args):
+        sys.stderr.write('benchmark track: error: %s\n' % sequence_problem(args))
         return 2
     if args.threads:
         torch.set_num_threads(args.threads)

@@ -39,7 +39,8 @@ import numpy as np
 
 from pointing_teach.benchmarks.services import stop_nodes
 from pointing_teach.benchmarks.timing import cpu_model
-from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene
+from pointing_teach.benchmarks.track import add_sequence_arguments, CAMERAS, \
+    camera_calibration, MovingScene, sequence_problem
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.model import PRECISIONS
 from pointing_teach.vision.weights_io import WeightsError
@@ -61,13 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=0,
                         help="the finder's threads parameter: torch threads, 0 for torch's "
                              'choice (default: %(default)s)')
-    parser.add_argument('--frames', type=int, default=300, help='frames of the sequence')
-    parser.add_argument('--fps', type=float, default=30.0, help='camera rate, Hz')
-    parser.add_argument('--speed-mm-s', type=float, default=80.0,
-                        help='speed of the moving object, mm/s')
-    parser.add_argument('--max-error-px', type=float, default=8.0,
-                        help='an answer farther than this from the truth counts as lost')
-    parser.add_argument('--seed', type=int, default=0, help='seed of the table layout')
+    add_sequence_arguments(parser, frames=300)
 
 
 def _start_finder(args: argparse.Namespace, scratch: str, object_size_mm: float):
@@ -216,9 +211,10 @@ def run(args: argparse.Namespace) -> int:
     from pointing_teach.relight import frame_light
     from pointing_teach.vision.inference import PointingModel
 
-    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0 or args.threads < 0:
-        sys.stderr.write('benchmark track-ros: error: --frames must be at least 1, --fps above '
-                         '0, --speed-mm-s and --threads at least 0\n')
+    problem = sequence_problem(args) or ('--threads must be at least 0'
+                                         if args.threads < 0 else '')
+    if problem:
+        sys.stderr.write('benchmark track-ros: error: %s\n' % problem)
         return 2
     try:
         model = PointingModel.load(args.weights, precision=args.precision)
