@@ -92,3 +92,12 @@ def test_the_limits_are_chosen_from_the_quantiles_of_teaches_on_the_target_round
 def test_choosing_without_teaches_on_the_target_is_refused():
     with pytest.raises(ValueError, match='got 0 attention shares and 0 hand distances'):
         pointing_tests.choose([], [])
+
+
+def test_writing_into_a_file_that_is_not_weights_is_refused_and_leaves_it(tmp_path, capsys):
+    other = tmp_path / 'notes.txt'
+    other.write_text('not a weights file\n')
+    assert pointing_tests.main(['--weights', str(other), '--write',
+                                '--max-attention-elsewhere', '0.5']) == 1
+    assert 'notes.txt is not a weights file of this package' in capsys.readouterr().err
+    assert other.read_text() == 'not a weights file\n'

@@ -66,10 +66,26 @@ def set_fields(path: str, fields: Dict[str, Any], metrics: Dict[str, Any]) -> No
     The state dict is untouched; the file's sha256 changes, so objects taught with it must be
     taught again.
     """
-    stored = torch.load(path, map_location='cpu', weights_only=True)
+    stored = _read(path)
     stored.update(fields)
     stored.setdefault('metrics', {}).update(metrics)
     torch.save(stored, path)
+
+
+def _read(path: str) -> Dict[str, Any]:
+    """Return the dict a weights file of this format holds; WeightsError saying why not."""
+    if not os.path.isfile(path):
+        raise WeightsError('weights file %s not found' % path)
+    try:
+        stored = torch.load(path, map_location='cpu', weights_only=True)
+    except Exception as error:  # pickle, zip or torch errors all mean "not our file"
+        raise WeightsError('%s is not a weights file of this package (%s)' % (path, error))
+    if not isinstance(stored, dict) or stored.get('format') != FORMAT:
+        raise WeightsError('%s has format %r, this code reads format %d: train it again with '
+                           'this version (train) or use the shipped weights'
+                           % (path, stored.get('format') if isinstance(stored, dict) else None,
+                              FORMAT))
+    return stored
 
 
 def scene_from_dict(values: Dict[str, Any]) -> SceneConfig:
@@ -128,17 +144,7 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     """
     target = device if isinstance(device, torch.device) else resolve_device(device)
     path = SHIPPED if path is None else path
-    if not os.path.isfile(path):
-        raise WeightsError('weights file %s not found' % path)
-    try:
-        stored = torch.load(path, map_location='cpu', weights_only=True)
-    except Exception as error:  # pickle, zip or torch errors all mean "not our file"
-        raise WeightsError('%s is not a weights file of this package (%s)' % (path, error))
-    if not isinstance(stored, dict) or stored.get('format') != FORMAT:
-        raise WeightsError('%s has format %r, this code reads format %d: train it again with '
-                           'this version (train) or use the shipped weights'
-                           % (path, stored.get('format') if isinstance(stored, dict) else None,
-                              FORMAT))
+    stored = _read(path)
     fields = {f.name for f in dataclasses.fields(ModelConfig)}
     if set(stored['model']) != fields:
         raise WeightsError('%s was saved with model config keys %s; this code expects %s'
