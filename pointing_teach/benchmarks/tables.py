@@ -28,7 +28,6 @@ objects and hands by default: choose settings there, and look at ``--split test`
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from typing import Dict, List, Optional, Tuple
@@ -36,6 +35,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 import torch
 
+from pointing_teach import json_report
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
 from pointing_teach.object_centre import centre_or_peak
@@ -265,6 +265,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
+        if args.json:
+            json_report.prepare(args.json)
         model = PointingModel.load(args.weights, precision=args.precision, turns=args.turns)
         objects, hands = assets.load_object_sprites(args.split), assets.load_hand_sprites(
             args.split)
@@ -318,7 +320,6 @@ def run(args: argparse.Namespace) -> int:
             sys.stderr.write('benchmark tables: error: %s\n' % error)
             return 1
     if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump({'summary': figures, 'rounds': [
-                dict(dataclasses.asdict(r), picked=r.picked) for r in rounds]}, stream, indent=1)
+        json_report.write(args.json, {'summary': figures, 'rounds': [
+            dict(dataclasses.asdict(r), picked=r.picked) for r in rounds]})
     return 0

@@ -24,7 +24,6 @@ as PNGs, and exits non-zero unless every round picked the taught object.
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import random
@@ -44,6 +43,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import Image
 import yaml
 
+from pointing_teach import json_report
 from pointing_teach.nodes.cell import (build_cell, SIM_NODES, sim_state_overrides,
                                        world_parameters, WORLDS)
 from pointing_teach.nodes.image_codec import image_to_array
@@ -423,6 +423,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.time_scale <= 0 or args.repoint < 0:
         parser.error('--rounds must be >= 1, --time-scale > 0 and --repoint >= 0')
+    if args.json:
+        try:
+            json_report.prepare(args.json)
+        except json_report.ReportPathError as error:
+            parser.error(str(error))
     configure_middleware()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
@@ -446,7 +451,5 @@ def main(argv: Optional[List[str]] = None) -> int:
               summary['position_error_mm']['median'], summary['position_error_mm']['max'],
               summary['latency_s']['teach']['median'], summary['latency_s']['find']['median']))
     if args.json:
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        with open(args.json, 'w') as stream:
-            json.dump(report, stream, indent=1)
+        json_report.write(args.json, report)
     return 0 if summary['picked_right'] == summary['rounds'] else 1

@@ -21,7 +21,6 @@ Accuracy: IoU >= 0.5 between the true box and a same-size box centred on the pre
 """
 
 import argparse
-import json
 import os
 import sys
 from typing import Any, Dict, List, Optional, Sequence
@@ -29,6 +28,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 import torch
 
+from pointing_teach import json_report
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.beams import circular_mean_deg
 from pointing_teach.vision.conditions import conditions
@@ -274,13 +274,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
     torch.set_num_threads(min(2, torch.get_num_threads()))
     try:
+        if args.json:
+            json_report.prepare(args.json)
         results = run(args)
     except (AssetError, WeightsError, ValueError, OSError) as error:
         sys.stderr.write('evaluate: error: %s\n' % error)
         return 1
     if args.json:
-        with open(args.json, 'w') as stream:
-            json.dump(results, stream, indent=1)
+        json_report.write(args.json, results)
     if args.robustness:
         print(robustness_table(results['robustness']))
         print('%d pairs per condition (%s), threshold %.3f, %s backbone on %s, weights sha256 %s'
