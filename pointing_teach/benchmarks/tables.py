@@ -189,9 +189,10 @@ def choose_pointing_tests(rounds: List[TableRound], args: argparse.Namespace) ->
                                         [r.hand_distance for r in right])
 
     def refused(r: TableRound) -> bool:
-        return r.attention_elsewhere > most or not reach[0] <= r.hand_distance <= reach[1]
+        return (pointing_tests.split(r.attention_elsewhere, most)
+                or pointing_tests.out_of_reach(r.hand_distance, reach))
 
-    wrong = [r for r in teaches if r not in right]
+    wrong = [r for r in teaches if r.teach_error_mm > r.size_mm / 2]
     chosen_on = 'benchmark tables --choose-pointing-tests, %s split, seeds %d-%d' % (
         args.split, rounds[0].seed, rounds[-1].seed)
     print('pointing tests chosen on the %d teaches with the hand seen (%d on the target, %d on '

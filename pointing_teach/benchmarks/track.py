@@ -259,8 +259,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the sustained rate, latency, drops and losses of a paced tracking run."""
-    if sequence_problem(args):
-        sys.stderr.write('benchmark track: error: %s\n' % sequence_problem(args))
+    problem = sequence_problem(args)
+    if problem:
+        sys.stderr.write('benchmark track: error: %s\n' % problem)
         return 2
     if args.threads:
         torch.set_num_threads(args.threads)

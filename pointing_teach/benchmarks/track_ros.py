@@ -29,6 +29,7 @@ answer farther than ``--max-error-px`` from the truth or a "lost" on the track i
 import argparse
 import math
 import os
+import subprocess
 import sys
 import tempfile
 import threading
@@ -65,9 +66,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_sequence_arguments(parser, frames=300)
 
 
-def _start_finder(args: argparse.Namespace, scratch: str, object_size_mm: float):
-    import subprocess
-
+def _start_finder(args: argparse.Namespace, scratch: str,
+                  object_size_mm: float) -> subprocess.Popen:
     parameters = ['-p', 'library_dir:=' + os.path.join(scratch, 'objects'),
                   '-p', 'calibration_file:=' + os.path.join(scratch, 'calibration.yaml'),
                   '-p', 'object:=' + OBJECT_ID, '-p', 'object_size_mm:=%g' % object_size_mm,
@@ -238,7 +238,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             answers, stamps, published, states, found = _sequence(args, scene, frames, scratch)
         except RuntimeError as error:
-            log = open(os.path.join(scratch, 'finder.log'), errors='replace').read()[-2000:]
+            with open(os.path.join(scratch, 'finder.log'), errors='replace') as stream:
+                log = stream.read()[-2000:]
             sys.stderr.write('benchmark track-ros: error: %s\nthe finder said:\n%s\n'
                              % (error, log))
             return 1

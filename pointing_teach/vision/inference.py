@@ -47,7 +47,7 @@ from pointing_teach.vision.colours import BINS as COLOUR_BINS
 from pointing_teach.vision.data import to_tensor
 from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.model import cell_centres, ModelConfig, RECEPTIVE_FIELD, STRIDE
-from pointing_teach.vision.pointing_tests import limits as pointing_limits
+from pointing_teach.vision import pointing_tests
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import check_views, find_views, teach_views
 from pointing_teach.vision.weights_io import finder_rule, load_weights, scene_from_dict
@@ -84,15 +84,11 @@ class TeachResult:
 
     def split(self, most_elsewhere: float) -> bool:
         """Whether more than ``most_elsewhere`` of the attention lies off the object found."""
-        return self.attention_elsewhere > most_elsewhere
+        return pointing_tests.split(self.attention_elsewhere, most_elsewhere)
 
     def out_of_reach(self, reach_px: Sequence[float]) -> bool:
-        """Whether the object lies nearer the hand than ``reach_px[0]`` or farther than ``[1]``.
-
-        Never for an empty reach (``[1] <= [0]``).
-        """
-        near, far = (float(value) for value in reach_px)
-        return far > near and not near <= self.hand_distance <= far
+        """Whether the object lies out of ``reach_px`` (near, far) of the hand; never if empty."""
+        return pointing_tests.out_of_reach(self.hand_distance, reach_px)
 
 
 @dataclass(frozen=True)
@@ -146,7 +142,7 @@ class PointingModel:
         hand_threshold = info.get('hand_threshold')
         self.hand_threshold = None if hand_threshold is None else float(hand_threshold)
         # The localizer's pointing tests (off where the file has none).
-        self.max_attention_elsewhere, self.hand_reach_px = pointing_limits(info)
+        self.max_attention_elsewhere, self.hand_reach_px = pointing_tests.limits(info)
         self.views = check_views(int(info['views']) if views is None else views)
         self.rule = finder_rule(info)
         self.precision = str(net.backbone.inference_dtype).replace('torch.', '')

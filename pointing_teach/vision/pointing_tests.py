@@ -52,6 +52,20 @@ def limits(info: Dict[str, object]) -> Tuple[float, Tuple[float, float]]:
     return float(info.get('max_attention_elsewhere', NO_SPLIT_TEST)), reach
 
 
+def split(attention_elsewhere: float, most_elsewhere: float) -> bool:
+    """Whether more than ``most_elsewhere`` of a teach's attention lies off the object found."""
+    return attention_elsewhere > most_elsewhere
+
+
+def out_of_reach(hand_distance: float, reach_px: Sequence[float]) -> bool:
+    """Whether the object lies nearer the hand than ``reach_px[0]`` or farther than ``[1]``.
+
+    Never for an empty reach (``[1] <= [0]``).
+    """
+    near, far = (float(value) for value in reach_px)
+    return far > near and not near <= hand_distance <= far
+
+
 def check(most_elsewhere: float, reach_px: Sequence[float]) -> None:
     """Raise ValueError unless the limits are a share of the attention and a (near, far) pair."""
     if not 0.0 <= most_elsewhere <= 1.0:
