@@ -30,7 +30,7 @@ from std_msgs.msg import String
 
 from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
                                           FASTDDS_PROFILE, shutdown_executor,
-                                          spin_until_shutdown)
+                                          spin_until_shutdown, use_own_domain)
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -40,6 +40,14 @@ def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
     default_to_localhost()
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+
+
+def test_a_self_contained_run_gets_a_domain_of_its_own_unless_the_user_chose(monkeypatch):
+    monkeypatch.delenv('ROS_DOMAIN_ID', raising=False)
+    chosen = use_own_domain()
+    assert os.environ['ROS_DOMAIN_ID'] == chosen and 1 <= int(chosen) <= 101
+    monkeypatch.setenv('ROS_DOMAIN_ID', '42')
+    assert use_own_domain() == '42' and os.environ['ROS_DOMAIN_ID'] == '42'
 
 
 def test_fast_dds_gets_the_package_profile_unless_the_user_chose(monkeypatch, tmp_path):

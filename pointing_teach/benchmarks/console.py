@@ -155,6 +155,10 @@ def _cpu_seconds(pid: int) -> float:
 
 def measure_idle_cpu(seconds: float, fps: float) -> None:
     """Print the CPU a console process uses beside the simulated cell, with no browser."""
+    from pointing_teach.nodes.runtime import default_to_localhost, use_own_domain
+
+    default_to_localhost()
+    use_own_domain()
     scripts = os.path.dirname(sys.executable)
     with tempfile.TemporaryDirectory() as home:
         env = dict(os.environ, ROS_HOME=home)

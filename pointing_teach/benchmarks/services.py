@@ -205,9 +205,10 @@ def _interleaved(worker: ThreadPoolExecutor, bare, ros, runs: int,
 def _measure(args: argparse.Namespace, model) -> Dict[Tuple, Tuple[List[float], List[float]]]:
     import rclpy
 
-    from pointing_teach.nodes.runtime import configure_middleware
+    from pointing_teach.nodes.runtime import configure_middleware, use_own_domain
 
     configure_middleware()
+    use_own_domain()
     times = {}
     with tempfile.TemporaryDirectory(prefix='benchmark-services-') as scratch:
         processes = _start_nodes(args, os.path.join(scratch, 'objects'), scratch)

@@ -174,9 +174,10 @@ def _sequence(args: argparse.Namespace, scene: MovingScene, frames: List[np.ndar
     """Run the finder on the sequence; return answers, stamps, publish times, states, find."""
     import rclpy
 
-    from pointing_teach.nodes.runtime import configure_middleware
+    from pointing_teach.nodes.runtime import configure_middleware, use_own_domain
 
     configure_middleware()
+    use_own_domain()
     finder = _start_finder(args, scratch, OBJECT_SIZE_MM)
     rclpy.init()
     camera = None

@@ -146,12 +146,13 @@ def run(args: argparse.Namespace) -> int:
     """Run one publisher per reliability; print delivered / published for each."""
     import rclpy
 
-    from pointing_teach.nodes.runtime import configure_middleware
+    from pointing_teach.nodes.runtime import configure_middleware, use_own_domain
 
     if not (args.seconds > 0 and args.fps > 0 and args.width > 0 and args.height > 0):
         print('error: --seconds, --fps, --width and --height must be positive', file=sys.stderr)
         return 2
     configure_middleware()
+    use_own_domain()
     rclpy.init()
     try:
         rows = [_run_once(args, reliability) for reliability in args.publisher]

@@ -26,7 +26,6 @@ import argparse
 import dataclasses
 import math
 import os
-import random
 import sys
 import threading
 import time
@@ -49,7 +48,7 @@ from pointing_teach.nodes.cell import (build_cell, SIM_NODES, sim_state_override
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
-                                          StallWatchdog, StartupError)
+                                          StallWatchdog, StartupError, use_own_domain)
 from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
                                                  shutdown_raises_shut_down)
 
@@ -429,7 +428,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         except json_report.ReportPathError as error:
             parser.error(str(error))
     configure_middleware()
-    os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
+    use_own_domain()
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
         os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))
     try:

@@ -16,6 +16,7 @@
 
 import faulthandler
 import os
+import random
 import sys
 import threading
 import time
@@ -43,6 +44,16 @@ def default_to_localhost() -> None:
     other machines.
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def use_own_domain() -> str:
+    """Give a self-contained run (demo, benchmarks) a ROS_DOMAIN_ID of its own; return it.
+
+    Left at the default domain, its simulated camera and nodes would talk with a cell the user
+    runs beside it. A ROS_DOMAIN_ID set by the user is kept; the node processes it starts
+    inherit it.
+    """
+    return os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random().randint(1, 101)))
 
 
 FASTDDS_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'fastdds_profile.xml')
