@@ -88,8 +88,12 @@ def _label_at(labels: np.ndarray, col: int, row: int, reach: float) -> Optional[
     return int(labels[rows[nearest], cols[nearest]]) if distances[nearest] <= reach else None
 
 
-def centre_or_peak(rgb: np.ndarray, pixel: Sequence[float],
-                   size_px: float) -> Tuple[float, float]:
-    """Return :func:`object_centre` where it finds one, else ``pixel`` itself."""
-    centre = object_centre(rgb, pixel, size_px)
-    return (float(pixel[0]), float(pixel[1])) if centre is None else centre
+def answer_pixel(rgb: np.ndarray, pixel: Sequence[float], size_px: float,
+                 centre: bool = True) -> Tuple[float, float]:
+    """Return the finder's answer for the model's peak ``pixel`` in ``rgb``.
+
+    With ``centre``, that is :func:`object_centre` where it finds one; else, or where it finds
+    none, the peak itself.
+    """
+    middle = object_centre(rgb, pixel, size_px) if centre else None
+    return (float(pixel[0]), float(pixel[1])) if middle is None else middle

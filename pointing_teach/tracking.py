@@ -30,7 +30,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from pointing_teach.object_centre import centre_or_peak
+from pointing_teach.object_centre import answer_pixel
 from pointing_teach.table_view import RawView, Region, TableView
 from pointing_teach.vision.inference import FindResult, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
@@ -188,8 +188,8 @@ class Tracker:
                 searched, self.model.feature_for_views(feature, self.window_views))
         else:
             result = self.model.find(searched, feature)
-        answer = (centre_or_peak(searched, result.pixel, self.model.scene.object_size_px[1])
-                  if self.centre else result.pixel)
+        answer = answer_pixel(searched, result.pixel, self.model.scene.object_size_px[1],
+                              self.centre)
         in_view = (answer[0] + region[0], answer[1] + region[1])
         pixel = view.view_to_image([in_view])[0]
         return TrackStep(result.confidence >= threshold, (float(pixel[0]), float(pixel[1])),

@@ -17,7 +17,7 @@
 import numpy as np
 import pytest
 
-from pointing_teach.object_centre import centre_or_peak, object_centre
+from pointing_teach.object_centre import answer_pixel, object_centre
 
 SIZE_PX = 30
 
@@ -52,6 +52,8 @@ def test_the_centre_of_a_bent_object_is_its_pixels_centroid_not_the_peak_on_one_
     assert centre is not None
     assert np.hypot(*(np.array(centre) - centroid(mask))) < 0.5
     assert np.hypot(*(np.array(peak) - centroid(mask))) > 8
+    assert answer_pixel(rgb, peak, SIZE_PX) == centre
+    assert answer_pixel(rgb, peak, SIZE_PX, centre=False) == peak  # centre_on_object off
 
 
 def test_a_peak_just_beside_the_object_still_gives_its_centre():
@@ -75,7 +77,7 @@ def test_what_does_not_look_like_one_object_keeps_the_peak(case):
     else:
         rgb[:] = table(rng)
     assert object_centre(rgb, peak, SIZE_PX) is None
-    assert centre_or_peak(rgb, peak, SIZE_PX) == peak
+    assert answer_pixel(rgb, peak, SIZE_PX) == peak
 
 
 def test_an_object_at_the_image_border_is_refused_not_misplaced():

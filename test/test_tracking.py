@@ -25,6 +25,7 @@ from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingS
 from pointing_teach.table_view import RawView
 from pointing_teach.tracking import Tracker
 from pointing_teach.vision.inference import FindResult, PointingModel
+from pointing_teach.vision.scenes import SceneConfig
 
 FPS = 30.0
 
@@ -112,6 +113,7 @@ class BrightestPixel:
     """A stand-in model: the object is the brightest pixel, its confidence its brightness."""
 
     views = 1
+    scene = SceneConfig()
 
     def find(self, image, feature):
         grey = image[:, :, 0]

@@ -38,7 +38,7 @@ import torch
 from pointing_teach import json_report
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
-from pointing_teach.object_centre import centre_or_peak
+from pointing_teach.object_centre import answer_pixel
 from pointing_teach.relight import frame_light, relit
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
@@ -122,8 +122,8 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
         frame = relit(frame, teach_light)
     seen = view.warp(frame)
     result = model.find(seen, taught.feature)
-    answer = (centre_or_peak(seen, result.pixel, model.scene.object_size_px[1])
-              if settings.centre_on_object else result.pixel)
+    answer = answer_pixel(seen, result.pixel, model.scene.object_size_px[1],
+                          settings.centre_on_object)
     size_mm = next(o.size_mm for o in world.objects() if o.name == target)
     return TableRound(seed, target, size_mm, taught.hand_score, no_hand, taught.hand_seen,
                       taught.attention_elsewhere, taught.hand_distance, pointing + 1, accepted,

@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
-from pointing_teach.object_centre import centre_or_peak
+from pointing_teach.object_centre import answer_pixel
 from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
@@ -288,8 +288,8 @@ def run(args: argparse.Namespace) -> int:
         seen = scene.view.warp(relit(frames[0], light))
         found = model.find(seen, taught.feature)
         if found.confidence >= model.threshold:
-            tracker.start_from(centre_or_peak(seen, found.pixel,
-                                              model.scene.object_size_px[1]), 0.0)
+            tracker.start_from(answer_pixel(seen, found.pixel, model.scene.object_size_px[1]),
+                               0.0)
             started = 'from a find of the first frame'
         else:
             started += ' (the find of the first frame found nothing)'

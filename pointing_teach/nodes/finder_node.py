@@ -46,7 +46,7 @@ from pointing_teach.nodes.latest_image import NoImage, StampedImage
 from pointing_teach.nodes.model_node import MODEL_PARAMETERS, ModelNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
 from pointing_teach.nodes.runtime import run_node
-from pointing_teach.object_centre import centre_or_peak
+from pointing_teach.object_centre import answer_pixel
 from pointing_teach.overlays import draw_find_overlay
 from pointing_teach.relight import relit
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
@@ -169,8 +169,8 @@ class FinderNode(ModelNode):
         view = self.view_of(image.rgb)
         seen = view.warp(self._in_taught_light(target, image.rgb))
         result = self.model.find(seen, target.feature)
-        answer = (centre_or_peak(seen, result.pixel, self.model.scene.object_size_px[1])
-                  if self.get_parameter('centre_on_object').value else result.pixel)
+        answer = answer_pixel(seen, result.pixel, self.model.scene.object_size_px[1],
+                              self.get_parameter('centre_on_object').value)
         pixel = view.view_to_image([answer])[0]
         threshold = self.threshold
         found = result.confidence >= threshold
