@@ -352,6 +352,9 @@ def test_teach_refuses_an_image_without_a_pointing_hand(ros_context, executor, s
     assert response.message.startswith('no pointing hand seen in the latest image')
     assert 'point at the object with your hand in view' in response.message
     assert list((tmp_path / 'objects').iterdir()) == []
+    # What the model saw is shown for a refusal too, nothing marked as taught.
+    assert cell.spin_until(lambda: cell.received['localizer/attention'], timeout=5.0)
+    assert cell.received['taught_object'] == []
     assert cell.localizer.get_parameter('hand_threshold').value == 1e9
     cell.localizer.set_parameters([Parameter('require_hand', value=False)])
     assert cell.call('teach_object').success

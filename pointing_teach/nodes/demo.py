@@ -224,6 +224,9 @@ class Demo:
             self.fresh_frame()
             counts = {topic: latest.count for topic, latest in self.topics.items()}
             response, result.teach_s = self.call('teach_object')
+            if not response.success:  # what the localizer saw when it refused
+                self.save_overlay('localizer/attention', counts['localizer/attention'],
+                                  'round%02d_teach_refused%d.png' % (index, result.pointings))
             if response.success or result.pointings > self.repoint:
                 break
             # The person does what the refusal asks: points at the same object again.

@@ -113,25 +113,24 @@ class LocalizerNode(ModelNode):
         view = self.view_of(image.rgb)
         seen = view.warp(image.rgb)
         result = self.model.teach(seen)
+        # Refused or not, the overlay shows what the model saw.
+        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
+                             image.header)
         threshold = float(self.get_parameter('hand_threshold').value)
+        pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
         if (self.get_parameter('require_hand').value and not math.isnan(threshold)
                 and result.hand_score < threshold):
-            response.success = False
-            response.message = (
+            refusal = (
                 'no pointing hand seen in the latest image (hand score %.1f, needs %.1f): point '
                 'at the object with your hand in view of the camera, clear of the object and of '
                 'the image border, and teach again' % (result.hand_score, threshold))
-            self.get_logger().info(response.message)
-            return response
-        pixel = tuple(float(value) for value in view.view_to_image([result.pixel])[0])
-        refusal = pointing_tests.refusal(
-            result, float(self.get_parameter('max_attention_elsewhere').value),
-            list(self.get_parameter('hand_reach_px').value), pixel)
+        else:
+            refusal = pointing_tests.refusal(
+                result, float(self.get_parameter('max_attention_elsewhere').value),
+                list(self.get_parameter('hand_reach_px').value), pixel)
         if refusal:
             response.success, response.message = False, refusal
             self.get_logger().info(response.message)
-            self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
-                                 image.header)
             return response
         try:
             # The exemplar as the model saw it: on the table view, at the trained scale.
@@ -146,8 +145,6 @@ class LocalizerNode(ModelNode):
                 self.library.directory, error)
             return response
         self._taught.publish(self.pixel_message(image.header, pixel))
-        self.publish_overlay(self._overlay, lambda: draw_teach_overlay(seen, result),
-                             image.header)
         response.success = True
         response.message = '%s: taught at pixel (%.1f, %.1f), confidence %.2f' % (
             taught.id, pixel[0], pixel[1], result.confidence)
