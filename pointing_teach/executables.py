@@ -72,3 +72,13 @@ def _exit_interrupted(signum: int, frame: object) -> None:
     started yet that would need stopping.
     """
     os._exit(INTERRUPTED)
+
+
+if __name__ == '__main__':
+    # python -m pointing_teach.executables NAME [ARG ...]: the executable NAME, as the console
+    # script NAME would run it (cell --processes starts its nodes so).
+    if len(sys.argv) < 2:
+        print('usage: python -m pointing_teach.executables NAME [ARG ...]', file=sys.stderr)
+        sys.exit(2)
+    sys.argv = sys.argv[1:]
+    sys.exit(main())

@@ -26,6 +26,8 @@ from pointing_teach.benchmarks.cli import main
     (['track', '--fps', '0'], '--fps above 0'),
     (['track-ros', '--frames', '0'], 'benchmark track-ros: error: --frames must be at least 1'),
     (['track-ros', '--threads', '-1'], '--threads must be at least 0'),
+    (['track-cell', '--seconds', '0'], 'benchmark track-cell: error: --seconds must be above 0'),
+    (['track-cell', '--threads', '-1'], 'and --threads at least 0'),
 ])
 def test_a_benchmark_of_nothing_is_refused_in_one_line(argv, message, capsys):
     assert main(argv) == 2

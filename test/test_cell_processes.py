@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The README flow with every node its own process: teach, find, pick on the emulated arm.
+"""Every node its own process: the README flow, and ``cell --processes``, which starts them so.
 
 The nodes are started from their console scripts, as ``ros2 run`` would start them, with the
 shipped weights; the test talks to them only over ROS, and checks through ``sim/truth`` that the
@@ -32,14 +32,18 @@ import time
 
 from geometry_msgs.msg import PointStamped
 import pytest
+from rcl_interfaces.srv import GetParameters
 import rclpy
+from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
 
 from pointing_teach.sim.camera import VirtualCamera
 
 BIN = pathlib.Path(sys.executable).parent
+CELL_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration')
 DROP_MM = (150.0, 150.0)
 
 
@@ -151,3 +155,68 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, spin
     assert at_drop == ([grasp['attached']] if grasp['attached'] else [])
     for name, _, process in processes:
         assert process.poll() is None, name + ' exited'
+
+
+def start_cell(tmp_path, *ros_args):
+    """Start ``cell --processes --no-console``, its output in a file; return it and the file."""
+    env = dict(os.environ, ROS_HOME=str(tmp_path / 'ros_home'), PYTHONUNBUFFERED='1')
+    log = tmp_path / 'cell.log'
+    with open(log, 'w') as out:
+        process = subprocess.Popen([str(BIN / 'cell'), '--processes', '--no-console',
+                                    '--ros-args', *ros_args], env=env, stdout=out,
+                                   stderr=subprocess.STDOUT)
+    return process, log
+
+
+def child_pids(log) -> dict:
+    """The children the cell reports starting: {name: pid}."""
+    return {line.split()[2]: int(line.split('(pid ')[1].rstrip(')'))
+            for line in log.read_text().splitlines() if line.startswith('cell: started ')}
+
+
+def parameter(node, service_node: str, name: str, spin_until):
+    client = node.create_client(GetParameters, '/%s/get_parameters' % service_node)
+    assert client.wait_for_service(timeout_sec=90.0), service_node + ' never came up'
+    future = client.call_async(GetParameters.Request(names=[name]))
+    assert spin_until(future.done, 30.0)
+    return parameter_value_to_python(future.result().values[0])
+
+
+def test_cell_processes_gives_each_node_a_process_and_stops_them_on_ctrl_c(
+        tmp_path, ros_context, executor, spin_until):
+    cell, log = start_cell(tmp_path, '-p', 'finder:confidence_threshold:=0.25')
+    try:
+        user = rclpy.create_node('cell_user', context=ros_context)
+        executor.add_node(user)
+        for service in ('teach_object', 'find_object', 'pick', 'calibrate', 'sim/point_at'):
+            client = user.create_client(Trigger, service)
+            assert client.wait_for_service(timeout_sec=90.0), service + ' never came up'
+        # The user's -p wins over the package's file; the simulated cell keeps its own files.
+        assert parameter(user, 'finder', 'confidence_threshold', spin_until) == 0.25
+        calibration = parameter(user, 'calibration', 'calibration_file', spin_until)
+        assert calibration == str(tmp_path / 'ros_home/pointing_teach/sim/calibration.yaml')
+        assert parameter(user, 'dobot', 'port', spin_until) == str(
+            tmp_path / 'ros_home/pointing_teach/sim_magician')
+        children = child_pids(log)
+        assert sorted(children) == sorted(CELL_NODES)
+        assert len(set(children.values()) | {cell.pid}) == len(CELL_NODES) + 1
+    finally:
+        cell.send_signal(signal.SIGINT)
+        status = cell.wait(timeout=60)
+    assert status == 0, log.read_text()[-3000:]
+    for name, pid in child_pids(log).items():
+        assert not os.path.exists('/proc/%d' % pid), name + ' still runs'
+
+
+def test_cell_processes_stops_every_node_when_one_cannot_start(tmp_path):
+    cell, log = start_cell(tmp_path, '-p', 'finder:weights:=%s' % (tmp_path / 'missing.pt'))
+    try:
+        status = cell.wait(timeout=120)
+    finally:
+        cell.kill()
+    text = log.read_text()
+    assert status == 1, text[-3000:]
+    assert 'error: weights file %s not found' % (tmp_path / 'missing.pt') in text
+    assert 'cell: finder ended (status 1): stopping the others' in text
+    for name, pid in child_pids(log).items():
+        assert not os.path.exists('/proc/%d' % pid), name + ' still runs'

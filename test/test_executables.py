@@ -39,6 +39,16 @@ def test_an_unknown_name_is_refused_with_what_to_do(capsys):
     assert 'not a pointing_teach executable; reinstall the package' in capsys.readouterr().err
 
 
+def test_python_m_runs_an_executable_by_name_and_says_how_without_one():
+    module = [sys.executable, '-m', 'pointing_teach.executables']
+    named = subprocess.run(module + ['benchmark', '--help'], capture_output=True, text=True,
+                           timeout=60)
+    assert named.returncode == 0 and named.stdout.startswith('usage: benchmark')
+    bare = subprocess.run(module, capture_output=True, text=True, timeout=60)
+    assert bare.returncode == 2
+    assert bare.stderr == 'usage: python -m pointing_teach.executables NAME [ARG ...]\n'
+
+
 def test_ctrl_c_while_the_finder_imports_torch_exits_130_quietly(tmp_path):
     env = dict(os.environ, ROS_HOME=str(tmp_path))
     script = pathlib.Path(sys.executable).with_name('finder')

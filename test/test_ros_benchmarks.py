@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``benchmark transport``, ``services`` and ``track-ros`` run end to end and print their figures.
+"""``benchmark transport``, ``services``, ``track-ros`` and ``track-cell`` run end to end.
 
 Short runs: these check that the commands work, not the figures.
 """
@@ -57,3 +57,14 @@ def test_track_ros_has_the_finder_process_track_from_the_find_over_ros(tmp_path)
     assert answered >= 5, out  # a 2-core machine under test load still keeps up with most
     assert 'lost 0 of %d answers' % answered in out, out
     assert 'track states: off, found, off' in out
+
+
+def test_track_cell_tracks_in_the_cell_of_processes_and_names_them(tmp_path):
+    out = _benchmark('track-cell', '--seconds', '2', cwd=tmp_path)
+    assert out.startswith('cell one process a node, realistic world')
+    still = float(out.split('object still, 2 s: ')[1].split()[0])
+    picking = float(out.split('while the arm picks it, ')[1].split(': ')[1].split()[0])
+    assert still > 0 and picking > 0, out
+    shares = out.split('share of a core while still: ')[1]
+    for name in ('sim_cell', 'localizer', 'finder', 'calibration', 'dobot'):
+        assert name + ' ' in shares

@@ -34,6 +34,7 @@ SUBCOMMANDS = {
     'intrinsics': 'pointing_teach.benchmarks.intrinsics',
     'track': 'pointing_teach.benchmarks.track',
     'track-ros': 'pointing_teach.benchmarks.track_ros',
+    'track-cell': 'pointing_teach.benchmarks.track_cell',
     'tables': 'pointing_teach.benchmarks.tables',
 }
 DEFAULT = 'model'

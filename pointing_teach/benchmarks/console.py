@@ -30,7 +30,6 @@
 
 import argparse
 import os
-import pathlib
 import subprocess
 import sys
 import tempfile
@@ -39,6 +38,8 @@ import time
 from typing import Optional
 
 import numpy as np
+
+from pointing_teach.benchmarks.timing import cpu_seconds
 
 TARGETS_M = ((0.24, -0.05), (0.18, 0.12))  # table points the arm reaches, magician_base
 DESCRIPTION = 'operator console: frame rate and latency in two browsers, STOP latency, idle CPU'
@@ -148,11 +149,6 @@ def measure_stop(cell, playwright, stops: int) -> None:
     print('STOP click to its answer on the page, ms: %s' % _percentiles(answered))
 
 
-def _cpu_seconds(pid: int) -> float:
-    fields = pathlib.Path('/proc/%d/stat' % pid).read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def measure_idle_cpu(seconds: float, fps: float) -> None:
     """Print the CPU a console process uses beside the simulated cell, with no browser."""
     from pointing_teach.nodes.runtime import default_to_localhost, use_own_domain
@@ -173,11 +169,11 @@ def measure_idle_cpu(seconds: float, fps: float) -> None:
             time.sleep(20.0)  # both up, the model loaded, discovery settled
             if cell.poll() is not None or console.poll() is not None:
                 raise RuntimeError('the cell or the console did not start')
-            used = [_cpu_seconds(cell.pid), _cpu_seconds(console.pid)]
+            used = [cpu_seconds(cell.pid), cpu_seconds(console.pid)]
             started = time.monotonic()
             time.sleep(seconds)
             elapsed = time.monotonic() - started
-            used = [_cpu_seconds(pid) - before for pid, before in
+            used = [cpu_seconds(pid) - before for pid, before in
                     zip((cell.pid, console.pid), used)]
         finally:
             for process in (console, cell):

@@ -14,6 +14,7 @@
 
 """Timing helpers shared by the benchmarks: repeated runs, median and p95, a printed table."""
 
+import os
 import platform
 import time
 from typing import Callable, List, NamedTuple, Sequence
@@ -31,6 +32,13 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def cpu_seconds(pid: int) -> float:
+    """Return the CPU time (user and system) that process ``pid`` has used so far, s."""
+    with open('/proc/%d/stat' % pid) as stat:
+        fields = stat.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 class Timing(NamedTuple):

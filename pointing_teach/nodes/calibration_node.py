@@ -331,5 +331,10 @@ def _differ(own: CameraCalibration, published: CameraCalibration) -> bool:
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """Run the calibration node."""
-    return run_node(CalibrationNode, args, USAGE)
+    """Run the calibration node, its callbacks one at a time.
+
+    No callback waits for another: a calibration works on the frame and views already held.
+    A multithreaded executor cost the 30 fps camera 40 % of a core; one at a time, an
+    ``object_pixel`` that comes during a calibration (no pick runs then) waits for its end.
+    """
+    return run_node(CalibrationNode, args, USAGE, one_at_a_time=True)

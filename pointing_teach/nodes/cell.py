@@ -14,6 +14,11 @@
 
 """The ``cell`` executable: every node of the graph in one process, on one executor.
 
+With ``--processes`` each node gets a process of its own instead, as the launch file gives them
+(:mod:`pointing_teach.process_group` starts and stops them together): on machines without
+``ros2 launch``, that is how the finder tracks at the camera's rate, which in one process the
+Python executor's hold on the GIL keeps it from.
+
 By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
 Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
 node and the ``dobot`` node talk to the real devices. The operator's web console comes along
@@ -46,13 +51,17 @@ from pointing_teach.nodes.dobot_node import DobotNode
 from pointing_teach.nodes.finder_node import FinderNode
 from pointing_teach.nodes.localizer_node import LocalizerNode
 from pointing_teach.nodes.parameters import package_config_dir
-from pointing_teach.nodes.runtime import run_nodes
-from pointing_teach.nodes.sim_cell_node import SimCellNode
+from pointing_teach.nodes.runtime import configure_middleware, run_nodes
+from pointing_teach.nodes.sim_cell_node import default_emulator_link, SimCellNode
+from pointing_teach.process_group import GroupError, install_stop_handlers, ProcessGroup
 from pointing_teach.sim.world import REALISTIC_MODEL_VIEW
 
 
 SIM_NODES = ('sim_cell', 'dobot', 'localizer', 'finder', 'calibration', 'console')
 HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'console')
+# How long --processes waits for sim_cell to link the emulated arm's port (its imports and the
+# world's sprites take a few seconds).
+ARM_PORT_TIMEOUT_S = 60.0
 
 
 # What the model nodes need to see each simulated world as the network was trained to
@@ -75,25 +84,50 @@ def world_parameters(world: str) -> Dict[str, List[Parameter]]:
 
 def world_arguments(world: str) -> List[str]:
     """Return the ``-p node:name:=value`` arguments that set the simulated ``world``."""
-    return [arg for node, values in WORLDS[world].items() for name, value in values.items()
-            for arg in ('-p', '%s:%s:=%s' % (node, name, json.dumps(value)))]
+    return parameter_arguments(world_parameters(world))
 
 
-def with_package_parameters(args: List[str], hardware: bool,
-                            world: Optional[str] = None) -> List[str]:
-    """Return ``args`` with the package's parameter files of the cell's nodes put first.
+def package_arguments(hardware: bool, world: Optional[str] = None) -> List[str]:
+    """Return the ROS arguments that load the package's parameter files of the cell's nodes.
 
-    Then the simulated ``world``'s parameters, if one is named. rclpy applies parameter files
-    and ``-p`` in order, so the user's own come later and win.
+    Then the simulated ``world``'s parameters, if one is named.
     """
     folder = package_config_dir()
     files = [] if folder is None else [os.path.join(folder, name + '.yaml')
                                        for name in (HARDWARE_NODES if hardware else SIM_NODES)]
     ros_args = [arg for path in files if os.path.isfile(path) for arg in ('--params-file', path)]
-    ros_args += world_arguments(world) if world else []
+    return ros_args + (world_arguments(world) if world else [])
+
+
+def with_package_parameters(args: List[str], hardware: bool,
+                            world: Optional[str] = None) -> List[str]:
+    """Return ``args`` with :func:`package_arguments` put first.
+
+    rclpy applies parameter files and ``-p`` in order, so the user's own come later and win.
+    """
+    ros_args = package_arguments(hardware, world)
     if not ros_args:
         return list(args)
     return list(args[:1]) + ['--ros-args'] + ros_args + ['--'] + list(args[1:])
+
+
+def ros_arguments(args: List[str]) -> List[str]:
+    """Return the arguments inside every ``--ros-args ... [--]`` of ``args``."""
+    inside, found = False, []
+    for arg in args:
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--' and inside:
+            inside = False
+        elif inside:
+            found.append(arg)
+    return found
+
+
+def parameter_arguments(parameters: Dict[str, List[Parameter]]) -> List[str]:
+    """Return ``-p node:name:=value`` arguments for per-node ``Parameter`` lists."""
+    return [arg for node, values in parameters.items() for parameter in values
+            for arg in ('-p', '%s:%s:=%s' % (node, parameter.name, json.dumps(parameter.value)))]
 
 
 def sim_state_overrides(directory: Optional[str] = None) -> dict:
@@ -162,9 +196,57 @@ def main(args: Optional[List[str]] = None) -> int:
                         help="the simulated world, with the localizer's and the finder's "
                              'table view and turns to match (default: as config/sim_cell.yaml '
                              'says, ideal)')
+    parser.add_argument('--processes', action='store_true',
+                        help='give every node a process of its own, as the launch file does: '
+                             "the finder then tracks at the camera's rate (in one process, "
+                             "the Python executor's GIL holds it to a few Hz)")
     options = parser.parse_args(remove_ros_args(args)[1:])
     if options.hardware and options.world:
         parser.error('--world sets up the simulated cell, not --hardware')
+    if options.processes:
+        return run_processes(options.hardware, not options.no_console, options.world,
+                             ros_arguments(args[1:]))
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
                      with_package_parameters(args, options.hardware, options.world),
                      threads=8)
+
+
+def run_processes(hardware: bool, console: bool, world: Optional[str],
+                  ros_args: List[str]) -> int:
+    """Run each node of the cell as its own process until Ctrl-C or until one of them ends.
+
+    Every node gets the same ROS arguments, and each takes its own from them: the package's
+    parameter files and the ``world``'s (:func:`package_arguments`), then the simulated cell's
+    own (where it keeps its files, the emulated arm's port), then the user's ``ros_args``, which
+    so win. In simulation the ``dobot`` node starts once ``sim_cell`` has linked that port.
+    """
+    names = [name for name in (HARDWARE_NODES if hardware else SIM_NODES)
+             if console or name != 'console']
+    link = default_emulator_link()
+    cell_defaults = {} if hardware else dict(
+        sim_state_overrides(), sim_cell=[Parameter('emulator_link', value=link)],
+        dobot=[Parameter('port', value=link)])
+    arguments = (['--ros-args'] + package_arguments(hardware, world)
+                 + parameter_arguments(cell_defaults) + list(ros_args))
+    configure_middleware()  # the children inherit the environment it sets
+
+    def command(name: str) -> List[str]:
+        return [sys.executable, '-m', 'pointing_teach.executables', name] + arguments
+
+    group = ProcessGroup()
+    install_stop_handlers(group)
+    with group:
+        try:
+            for name in names:
+                if name == 'dobot' and not hardware:
+                    continue
+                group.start(name, command(name))
+            if not hardware:
+                if not group.wait_for(lambda: os.path.exists(link), ARM_PORT_TIMEOUT_S,
+                                      "the emulated arm's port at %s" % link):
+                    return 0
+                group.start('dobot', command('dobot'))
+        except GroupError as error:
+            print('error: %s' % error, flush=True)
+            return group.stop() or 1
+        return group.supervise()

@@ -1,0 +1,99 @@
+# Copyright 2026 The pointing_teach authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The process group behind ``cell --processes``, with plain Python children (no ROS)."""
+
+import signal
+import sys
+import threading
+import time
+
+import pytest
+
+from pointing_teach.process_group import describe_status, GroupError, ProcessGroup
+
+# A child that runs until SIGINT and then ends as a node does (status 0).
+SERVING = ('import signal, sys, time\n'
+           'signal.signal(signal.SIGINT, lambda *_: sys.exit(0))\n'
+           'time.sleep(60)\n')
+STUBBORN = 'import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\ntime.sleep(60)\n'
+
+
+def python(code: str):
+    return [sys.executable, '-c', code]
+
+
+def group(lines):
+    return ProcessGroup(stop_timeout_s=3.0, report=lines.append)
+
+
+def test_a_child_that_ends_stops_the_others_and_gives_its_status():
+    lines = []
+    with group(lines) as children:
+        children.start('finder', python('import sys, time; time.sleep(0.5); sys.exit(3)'))
+        serving = children.start('localizer', python(SERVING))
+        assert children.supervise() == 3
+    assert serving.process.returncode == 0  # asked to stop with SIGINT, not killed
+    assert 'cell: finder ended (status 3): stopping the others' in lines
+
+
+def test_a_child_that_ends_with_status_0_is_still_a_failure():
+    with group([]) as children:
+        children.start('camera', python('pass'))
+        assert children.supervise() == 1
+
+
+def test_a_requested_stop_ends_every_child_and_gives_0():
+    with group([]) as children:
+        started = [children.start(name, python(SERVING)) for name in ('sim_cell', 'finder')]
+        time.sleep(0.5)  # their signal handlers in place
+        threading.Timer(0.3, children.request_stop).start()
+        assert children.supervise() == 0
+    assert [child.process.returncode for child in started] == [0, 0]
+
+
+def test_a_child_that_ignores_sigint_is_killed_and_the_status_says_so():
+    lines = []
+    with group(lines) as children:
+        stubborn = children.start('dobot', python(STUBBORN))
+        time.sleep(0.5)
+        children.request_stop()
+        started = time.monotonic()
+        assert children.supervise() == 1
+        assert time.monotonic() - started < 6.0
+    assert stubborn.process.returncode == -signal.SIGKILL
+    assert 'cell: dobot did not stop within 3 s: killed' in lines
+
+
+def test_waits_are_bounded_and_say_what_they_waited_for():
+    with group([]) as children:
+        children.start('sim_cell', python(SERVING))
+        with pytest.raises(GroupError, match=r"^the arm's port did not come within 0.3 s$"):
+            children.wait_for(lambda: False, 0.3, "the arm's port")
+        children.start('localizer', python('import sys; sys.exit(1)'))
+        with pytest.raises(GroupError, match=r'^localizer ended \(status 1\) while waiting'):
+            children.wait_for(lambda: False, 30.0, "the arm's port")
+        children.request_stop()
+        assert children.wait_for(lambda: False, 30.0, "the arm's port") is False
+
+
+def test_a_command_that_cannot_start_is_named():
+    with group([]) as children:
+        with pytest.raises(GroupError, match='^cannot start finder \\(/nonexistent/finder\\)'):
+            children.start('finder', ['/nonexistent/finder'])
+
+
+def test_exit_statuses_in_words():
+    assert describe_status(1) == 'status 1'
+    assert describe_status(-signal.SIGKILL) == 'signal SIGKILL'
