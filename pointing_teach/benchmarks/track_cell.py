@@ -65,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _children(log_path: str, cell_pid: int) -> Dict[str, int]:
-    """The cell's processes, {name: pid}, from the lines ``cell --processes`` prints."""
+    """Return the cell's processes, {name: pid}, from the lines ``cell --processes`` prints."""
     with open(log_path) as log:
         started = {line.split()[2]: int(line.split('(pid ')[1].split(')')[0])
                    for line in log if line.startswith('cell: started ')}
