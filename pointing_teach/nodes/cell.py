@@ -206,6 +206,8 @@ def main(args: Optional[List[str]] = None) -> int:
     if options.processes:
         return run_processes(options.hardware, not options.no_console, options.world,
                              ros_arguments(args[1:]))
+    print('cell: every node in this process; finder.track follows at only a few Hz here, '
+          '--processes gives each node its own', flush=True)
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
                      with_package_parameters(args, options.hardware, options.world),
                      threads=8)
