@@ -53,7 +53,7 @@ class ProcessGroup:
 
     def __init__(self, stop_timeout_s: float = 20.0,
                  report: Callable[[str], None] = print) -> None:
-        """Stop children within ``stop_timeout_s``; ``report`` prints each start and end."""
+        """Stop children within ``stop_timeout_s``; ``report`` gets a line per start and end."""
         self.stop_timeout_s = float(stop_timeout_s)
         self.children: List[Child] = []
         self._report = report
@@ -74,7 +74,7 @@ class ProcessGroup:
             raise GroupError('cannot start %s (%s): %s' % (name, command[0], error)) from None
         child = Child(name, list(command), process)
         self.children.append(child)
-        self._report('cell: started %s (pid %d)' % (name, process.pid))
+        self._report('started %s (pid %d)' % (name, process.pid))
         return child
 
     def request_stop(self) -> None:
@@ -123,7 +123,7 @@ class ProcessGroup:
         status = 0
         if ended is not None:
             code = ended.process.returncode
-            self._report('cell: %s ended (%s): stopping the others'
+            self._report('%s ended (%s): stopping the others'
                          % (ended.name, describe_status(code)))
             status = code if code > 0 else 1
         return self.stop() or status
@@ -151,7 +151,7 @@ class ProcessGroup:
         killed = 0
         for child in self.children:
             if child.process.poll() is None:
-                self._report('cell: %s did not stop within %g s: killed'
+                self._report('%s did not stop within %g s: killed'
                              % (child.name, self.stop_timeout_s))
                 child.process.kill()
                 child.process.wait()

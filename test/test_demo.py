@@ -29,6 +29,7 @@ import rclpy
 from running import Running
 
 from pointing_teach.nodes import demo
+from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.robot.calibration import BoardSpec, CalibrationError, find_board_corners
 
 
@@ -101,6 +102,34 @@ def test_a_fresh_frame_reaches_every_node_that_works_on_the_latest_image(tmp_pat
     finally:
         if cell is not None:
             cell.close()
+        rclpy.try_shutdown()
+
+
+def test_while_tracking_the_finder_is_a_process_of_its_own_and_ends_with_the_demo(tmp_path):
+    rclpy.init(args=[])
+    cell = None
+    try:
+        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, track=True)
+        assert sorted(node.get_name() for node in cell.viewers) == ['calibration', 'localizer']
+        (finder,) = cell.apart.children
+        assert finder.name == 'finder' and finder.process.pid != os.getpid()
+        cell.fresh_frame()
+        answer, _ = cell.call('find_object')
+        assert not answer.success and 'no object has been taught' in answer.message
+    finally:
+        if cell is not None:
+            cell.close()
+        rclpy.try_shutdown()
+    assert finder.process.returncode is not None
+
+
+def test_a_param_of_the_finder_apart_is_checked_by_name(tmp_path):
+    rclpy.init(args=[])
+    try:
+        with pytest.raises(StartupError, match="finder has no parameter 'trak'"):
+            demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, track=True,
+                      parameters=[demo.parse_parameter('finder:trak:=true')])
+    finally:
         rclpy.try_shutdown()
 
 

@@ -45,7 +45,7 @@ def test_a_child_that_ends_stops_the_others_and_gives_its_status():
         serving = children.start('localizer', python(SERVING))
         assert children.supervise() == 3
     assert serving.process.returncode == 0  # asked to stop with SIGINT, not killed
-    assert 'cell: finder ended (status 3): stopping the others' in lines
+    assert 'finder ended (status 3): stopping the others' in lines
 
 
 def test_a_child_that_ends_with_status_0_is_still_a_failure():
@@ -73,7 +73,7 @@ def test_a_child_that_ignores_sigint_is_killed_and_the_status_says_so():
         assert children.supervise() == 1
         assert time.monotonic() - started < 6.0
     assert stubborn.process.returncode == -signal.SIGKILL
-    assert 'cell: dobot did not stop within 3 s: killed' in lines
+    assert 'dobot did not stop within 3 s: killed' in lines
 
 
 def test_waits_are_bounded_and_say_what_they_waited_for():

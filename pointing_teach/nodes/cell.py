@@ -37,7 +37,7 @@ import argparse
 import json
 import os
 import sys
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Sequence
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -143,12 +143,13 @@ def sim_state_overrides(directory: Optional[str] = None) -> dict:
 
 
 def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console: bool = False,
-               **node_kwargs) -> List[Node]:
+               without: Sequence[str] = (), **node_kwargs) -> List[Node]:
     """Create the nodes of the cell; on a failure, destroy those already made and re-raise.
 
     The localizer and the finder each load the model their ``weights``, ``precision`` and
     ``device`` parameters name, as in separate processes. ``overrides`` maps node names to extra
-    ``Parameter`` lists; ``node_kwargs`` (a ``context``) go to every node.
+    ``Parameter`` lists; ``node_kwargs`` (a ``context``) go to every node. The nodes named in
+    ``without`` (the localizer, the finder or the calibration node) are left out.
     """
     overrides = dict(overrides if overrides is not None else
                      {} if hardware else sim_state_overrides())
@@ -167,9 +168,10 @@ def build_cell(hardware: bool = False, overrides: Optional[dict] = None, console
         else:
             sim = add(SimCellNode, 'sim_cell')
             add(DobotNode, 'dobot', [Parameter('port', value=sim.port)])
-        add(LocalizerNode, 'localizer')
-        add(FinderNode, 'finder')
-        add(CalibrationNode, 'calibration')
+        for factory, name in ((LocalizerNode, 'localizer'), (FinderNode, 'finder'),
+                              (CalibrationNode, 'calibration')):
+            if name not in without:
+                add(factory, name)
         if console:
             add(ConsoleNode, 'console')
     except BaseException:
@@ -235,7 +237,7 @@ def run_processes(hardware: bool, console: bool, world: Optional[str],
     def command(name: str) -> List[str]:
         return [sys.executable, '-m', 'pointing_teach.executables', name] + arguments
 
-    group = ProcessGroup()
+    group = ProcessGroup(report=lambda line: print('cell: ' + line, flush=True))
     install_stop_handlers(group)
     with group:
         try:

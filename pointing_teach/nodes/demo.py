@@ -23,13 +23,14 @@ as PNGs, and exits non-zero unless every round picked the taught object.
 """
 
 import argparse
+import collections
 import dataclasses
 import math
 import os
 import sys
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Deque, Dict, List, Optional, Sequence, Tuple
 
 import cv2
 from geometry_msgs.msg import PointStamped
@@ -39,20 +40,26 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from sensor_msgs.msg import Image
+from rclpy.time import Time
+from sensor_msgs.msg import CameraInfo, Image
+from std_srvs.srv import Trigger
 import yaml
 
 from pointing_teach import json_report
-from pointing_teach.nodes.cell import (build_cell, SIM_NODES, sim_state_overrides,
-                                       world_parameters, WORLDS)
+from pointing_teach.nodes.cell import (build_cell, parameter_arguments, SIM_NODES,
+                                       sim_state_overrides, world_parameters, WORLDS)
+from pointing_teach.nodes.finder_node import USAGE as FINDER_USAGE
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
                                           shutdown_executor, spin_until_shutdown,
                                           StallWatchdog, StartupError, use_own_domain)
 from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
                                                  shutdown_raises_shut_down)
+from pointing_teach.process_group import describe_status, GroupError, ProcessGroup
 
 SERVICE_TIMEOUT_S = 120.0
+# What a node started in a process of its own must offer before the demo goes on.
+SERVICES_APART = {'finder': 'find_object'}
 # The demo's cell: the simulated one, without the console.
 CELL_NODES = tuple(name for name in SIM_NODES if name != 'console')
 
@@ -128,20 +135,27 @@ class Demo:
             overrides[name] = overrides[name] + node_parameters
         for name, parameter in parameters:
             overrides[name] = overrides.get(name, []) + [parameter]
+        # While tracking, the finder runs in a process of its own: in this one, beside the other
+        # nodes, the Python executor's hold on the GIL keeps the track to a few Hz.
+        apart = ('finder',) if track else ()
+        unknown = [(name, parameter.name) for name, parameter in parameters
+                   if name in apart and parameter.name not in FINDER_USAGE.parameters]
         try:
-            self.nodes = build_cell(overrides=overrides)
+            self.nodes = [] if unknown else build_cell(overrides=overrides, without=apart)
         except ParameterException as error:
             raise StartupError('--param: %s' % error) from None
         by_name = {node.get_name(): node for node in self.nodes}
-        for name, parameter in parameters:
-            if not by_name[name].has_parameter(parameter.name):
-                for node in reversed(self.nodes):
-                    node.destroy_node()
-                raise StartupError('--param: %s has no parameter %r (%s --help lists them)'
-                                   % (name, parameter.name, name))
+        unknown += [(name, parameter.name) for name, parameter in parameters
+                    if name in by_name and not by_name[name].has_parameter(parameter.name)]
+        if unknown:
+            for node in reversed(self.nodes):
+                node.destroy_node()
+            raise StartupError('--param: %s has no parameter %r (%s --help lists them)'
+                               % (unknown[0][0], unknown[0][1], unknown[0][0]))
         self.sim = self.nodes[0]
-        # The nodes that work on "the latest image": localizer, finder, calibration.
-        self.viewers = self.nodes[2:5]
+        # The nodes in this process that work on "the latest image".
+        self.viewers = [by_name[name] for name in ('localizer', 'finder', 'calibration')
+                        if name in by_name]
         self.client = rclpy.create_node('demo')
         self.executor = MultiThreadedExecutor(num_threads=8)
         for node in self.nodes + [self.client]:
@@ -150,10 +164,35 @@ class Demo:
             ('taught_object', PointStamped), ('object_pixel', PointStamped),
             ('object_position', PointStamped), ('localizer/attention', Image),
             ('finder/attention', Image))}
+        # sim_cell sends each frame's camera_info, with its stamp, to the processes apart too.
+        self._frame_stamps: Deque[Time] = collections.deque(maxlen=10)
+        self.client.create_subscription(CameraInfo, 'camera_info', lambda msg: (
+            self._frame_stamps.append(Time.from_msg(msg.header.stamp))), 10)
         self._finder_parameters = AsyncParameterClient(self.client, 'finder')
         self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),
                                          daemon=True)
         self._spinner.start()
+        self.apart = ProcessGroup(report=lambda line: print('demo: ' + line, flush=True))
+        try:
+            for name in apart:
+                self._start_apart(name, overrides[name])
+        except (GroupError, ShutDown):
+            self.close()
+            raise
+
+    def _start_apart(self, name: str, parameters: List[Parameter]) -> None:
+        """Start node ``name`` as a process of its own; return once its services answer."""
+        self.apart.start(name, [sys.executable, '-m', 'pointing_teach.executables', name,
+                                '--ros-args'] + parameter_arguments({name: parameters}))
+        client = self.client.create_client(Trigger, SERVICES_APART[name])
+        try:
+            self.apart.wait_for(lambda: client.service_is_ready() or not rclpy.ok(),
+                                SERVICE_TIMEOUT_S, 'the %s process to offer %s'
+                                % (name, SERVICES_APART[name]))
+        finally:
+            self.client.destroy_client(client)
+        if not rclpy.ok():
+            raise ShutDown('starting the %s process' % name)
 
     def close(self) -> None:
         """Stop spinning and destroy every node (the emulator goes with sim_cell)."""
@@ -161,22 +200,32 @@ class Demo:
         shutdown_executor(self.executor, self._spinner)
         for node in [self.client] + list(reversed(self.nodes)):
             node.destroy_node()
+        self.apart.stop()
 
     def call(self, name: str, data: Optional[bool] = None):
-        """Call a Trigger (or, with ``data``, SetBool) service; return (response, seconds)."""
+        """Call a Trigger (or, with ``data``, SetBool) service; return (response, seconds).
+
+        Raises RuntimeError, naming it, when a node's own process has ended.
+        """
+        ended = self.apart.ended()
+        if ended is not None:
+            raise RuntimeError('the %s process ended (%s); its output is above' % (
+                ended.name, describe_status(ended.process.returncode)))
         return call_trigger(self.client, name, data, SERVICE_TIMEOUT_S)
 
     def fresh_frame(self) -> None:
         """Wait until every node that uses the latest image holds a frame rendered after now.
 
         sim_cell stamps a frame when it reads the world, so a later stamp shows every change
-        made before this call.
+        made before this call. A node in a process of its own is sent each frame as this one
+        is: by the second frame here it holds the first.
         """
         since = self.sim.get_clock().now()
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
             if all(node.latest.stamp is not None and node.latest.stamp >= since
-                   for node in self.viewers):
+                   for node in self.viewers) and (not self.apart.children or sum(
+                       stamp >= since for stamp in list(self._frame_stamps)) >= 2):
                 return
             if not self.client.context.ok():
                 raise ShutDown('waiting for a new frame')
