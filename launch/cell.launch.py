@@ -17,7 +17,9 @@
 ``hardware:=false`` (the default) runs the simulated cell; ``hardware:=true`` the camera and the
 Magician; ``console:=false`` leaves out the operator's web console. Each node reads its parameter
 file from the package's config/ folder; pass your own
-with ``<node>_params:=/path/to/file.yaml``.
+with ``<node>_params:=/path/to/file.yaml``. As ``cell`` does, the simulated cell keeps its objects,
+calibration and camera intrinsics under ``$ROS_HOME/pointing_teach/sim``, apart from a real cell's,
+so a simulation never overwrites a real calibration.
 """
 
 import os
@@ -34,8 +36,15 @@ PACKAGE = 'pointing_teach'
 # 'console' unless console:=false.
 NODES = [('sim_cell', 'sim'), ('camera', 'hw'), ('dobot', None), ('localizer', None),
          ('finder', None), ('calibration', None), ('console', 'console')]
-SIM_ARM_PORT = os.path.join(os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')),
-                            PACKAGE, 'sim_magician')
+STATE = os.path.join(os.environ.get('ROS_HOME') or os.path.expanduser('~/.ros'), PACKAGE)
+SIM_ARM_PORT = os.path.join(STATE, 'sim_magician')
+# The simulated cell's files, relative to STATE/sim (cell.sim_state_overrides has the same).
+SIM_STATE_FILES = {
+    'localizer': {'library_dir': 'objects', 'calibration_file': 'calibration.yaml'},
+    'finder': {'library_dir': 'objects', 'calibration_file': 'calibration.yaml'},
+    'calibration': {'calibration_file': 'calibration.yaml',
+                    'camera_info_file': 'camera_info/${NAME}.yaml'},
+}
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -53,11 +62,14 @@ def generate_launch_description() -> LaunchDescription:
             description='parameter file of the %s node' % name))
         condition = {'sim': UnlessCondition(hardware), 'hw': IfCondition(hardware),
                      'console': IfCondition(LaunchConfiguration('console'))}.get(only)
+        in_simulation = {key: os.path.join(STATE, 'sim', path)
+                         for key, path in SIM_STATE_FILES.get(name, {}).items()}
         if name == 'dobot':
-            # In simulation the arm is the emulator behind sim_cell's link.
+            in_simulation['port'] = SIM_ARM_PORT  # the emulator behind sim_cell's link
+        if in_simulation:
             actions.append(Node(package=PACKAGE, executable=name, name=name,
-                                parameters=[params, {'port': SIM_ARM_PORT}],
-                                condition=UnlessCondition(hardware)))
+                                parameters=[params, in_simulation],
+                                condition=UnlessCondition(hardware), output='screen'))
             condition = IfCondition(hardware)
         actions.append(Node(package=PACKAGE, executable=name, name=name, parameters=[params],
                             condition=condition, output='screen'))

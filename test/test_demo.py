@@ -175,6 +175,9 @@ def test_a_param_reaches_its_node_and_an_unknown_one_is_refused(tmp_path, monkey
     report = json.loads(report_path.read_text())
     taught = report['rounds'][0]
     assert not taught['taught'] and taught['pointings'] == 3
+    # What the localizer saw at each refusal is kept.
+    assert sorted(path.name for path in (tmp_path / 'out').glob('round01_teach*.png')) == [
+        'round01_teach_refused%d.png' % pointing for pointing in (1, 2, 3)]
     assert taught['note'].startswith('the hand points between objects: ')
     assert report['summary']['pointed_again'] == 1
     assert report['summary']['picked_right_first_pointing'] == 0

@@ -18,6 +18,8 @@ import ast
 import importlib.metadata
 import pathlib
 
+from pointing_teach.nodes.cell import sim_state_overrides
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch' / 'cell.launch.py'
 
@@ -26,11 +28,15 @@ def _launch_module() -> ast.Module:
     return ast.parse(LAUNCH.read_text())
 
 
-def _nodes():
+def _table(name: str):
     for node in ast.walk(_launch_module()):
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == 'NODES':
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == name:
             return ast.literal_eval(node.value)
-    raise AssertionError('cell.launch.py has no NODES table')
+    raise AssertionError('cell.launch.py has no %s table' % name)
+
+
+def _nodes():
+    return _table('NODES')
 
 
 def test_every_launched_executable_is_a_console_script():
@@ -57,3 +63,12 @@ def test_it_is_installed_and_only_uses_launch_apis_that_exist_in_jazzy():
         ('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
         ('launch.conditions', 'IfCondition'), ('launch.conditions', 'UnlessCondition'),
         ('launch.substitutions', 'LaunchConfiguration'), ('launch_ros.actions', 'Node')}
+
+
+def test_the_simulated_cell_keeps_its_files_where_cell_keeps_them():
+    files = _table('SIM_STATE_FILES')
+    base = pathlib.Path('/state')
+    expected = {name: {parameter.name: str(pathlib.Path(parameter.value).relative_to(base))
+                       for parameter in parameters}
+                for name, parameters in sim_state_overrides(str(base)).items()}
+    assert files == expected
