@@ -81,8 +81,8 @@ def _shares(pids: Dict[str, int], seconds: float) -> Dict[str, float]:
     return {name: (cpu_seconds(pid) - before[name]) / elapsed for name, pid in pids.items()}
 
 
-def _flow(node, count: List[int], stamps: List[int], processes: Callable[[], Dict[str, int]],
-          seconds: float) -> Figures:
+def _flow(node, cell: subprocess.Popen, count: List[int], stamps: List[int],
+          processes: Callable[[], Dict[str, int]], seconds: float) -> Figures:
     """Run the README flow to a find, then track and pick; return the figures.
 
     ``stamps`` grows with the stamp (ns) of every frame sim_cell renders; ``processes()``
@@ -108,6 +108,9 @@ def _flow(node, count: List[int], stamps: List[int], processes: Callable[[], Dic
     def call(name: str, data=None) -> float:
         deadline = time.monotonic() + READY_TIMEOUT_S
         while True:  # right after start a node may not hold a frame yet, and says so
+            if cell.poll() is not None:
+                raise RuntimeError('the cell ended (status %s) before %s'
+                                   % (cell.returncode, name))
             try:
                 response, seconds_taken = call_trigger(node, name, data, CALL_TIMEOUT_S)
             except RuntimeError:
@@ -195,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         node.create_subscription(CameraInfo, 'camera_info', lambda msg: stamps.append(
             Time.from_msg(msg.header.stamp).nanoseconds), 10)
         try:
-            figures = _flow(node, count, stamps, lambda: _children(log_path, cell.pid),
+            figures = _flow(node, cell, count, stamps, lambda: _children(log_path, cell.pid),
                             args.seconds)
         except RuntimeError as error:
             print('benchmark track-cell: %s (the cell said: %s)' % (
