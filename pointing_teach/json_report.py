@@ -15,11 +15,15 @@
 """The JSON reports of ``demo``, ``evaluate`` and ``benchmark tables``: checked, then written.
 
 A run takes minutes to hours; a ``--json`` path that cannot be written is refused before it
-starts, not with a traceback after it, when its figures would be lost.
+starts, not with a traceback after it, when its figures would be lost. Where the path fails
+only at the end (its folder removed meanwhile, the disk full), the report goes to a file in the
+temporary folder instead, and the error names that file.
 """
 
 import json
 import os
+import sys
+import tempfile
 from typing import Any
 
 
@@ -48,7 +52,33 @@ def prepare(path: str) -> None:
 
 
 def write(path: str, report: Any) -> None:
-    """Write ``report`` to ``path`` as indented JSON, its folder made where missing."""
-    prepare(path)
+    """Write ``report`` to ``path`` as indented JSON, its folder made where missing.
+
+    Raises ReportPathError where that fails, after writing the report to a file in the
+    temporary folder instead; the message names both.
+    """
+    try:
+        prepare(path)
+        _dump(path, report)
+        return
+    except (ReportPathError, OSError) as error:
+        problem = str(error)
+    descriptor, kept = tempfile.mkstemp(prefix='pointing_teach-report-', suffix='.json')
+    os.close(descriptor)
+    _dump(kept, report)
+    raise ReportPathError('%s; the report was written to %s instead' % (problem, kept))
+
+
+def save(path: str, report: Any, program: str) -> bool:
+    """:func:`write` the report; where that fails, say so as ``program`` and return False."""
+    try:
+        write(path, report)
+    except ReportPathError as error:
+        sys.stderr.write('%s: error: %s\n' % (program, error))
+        return False
+    return True
+
+
+def _dump(path: str, report: Any) -> None:
     with open(path, 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=1)

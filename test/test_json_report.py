@@ -15,6 +15,7 @@
 """A --json report path is checked before the run and written after it."""
 
 import json
+import os
 
 import pytest
 
@@ -40,3 +41,19 @@ def test_a_report_path_that_cannot_be_written_is_refused_before_the_run(tmp_path
                        match='cannot write the report .*%s: .*%s; choose a folder you may write'
                        % (where.split('/')[-1], why)):
         json_report.prepare(str(tmp_path / where))
+
+
+def test_a_report_that_cannot_be_written_at_the_end_is_kept_elsewhere_and_said(tmp_path, capsys):
+    path = tmp_path / 'runs' / 'report.json'
+    json_report.prepare(str(path))
+    path.parent.rmdir()
+    path.parent.write_text('made a file while the run ran')
+    assert json_report.save(str(path), {'summary': {'rounds': 50}}, 'demo') is False
+    error = capsys.readouterr().err
+    assert error.startswith('demo: error: cannot write the report %s: ' % path)
+    kept = error.split('the report was written to ')[1].split(' instead')[0]
+    try:
+        assert json.loads(open(kept).read()) == {'summary': {'rounds': 50}}
+    finally:
+        os.remove(kept)
+    assert json_report.save(str(tmp_path / 'report.json'), {'rounds': []}, 'demo') is True

@@ -320,7 +320,8 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as error:
             sys.stderr.write('benchmark tables: error: %s\n' % error)
             return 1
-    if args.json:
-        json_report.write(args.json, {'summary': figures, 'rounds': [
-            dict(dataclasses.asdict(r), picked=r.picked) for r in rounds]})
+    report = {'summary': figures,
+              'rounds': [dict(dataclasses.asdict(r), picked=r.picked) for r in rounds]}
+    if args.json and not json_report.save(args.json, report, 'benchmark tables'):
+        return 1
     return 0

@@ -501,6 +501,6 @@ def main(argv: Optional[List[str]] = None) -> int:
               summary['picked_wrong'], summary['not_found'],
               summary['position_error_mm']['median'], summary['position_error_mm']['max'],
               summary['latency_s']['teach']['median'], summary['latency_s']['find']['median']))
-    if args.json:
-        json_report.write(args.json, report)
+    if args.json and not json_report.save(args.json, report, 'demo'):
+        return 1
     return 0 if summary['picked_right'] == summary['rounds'] else 1

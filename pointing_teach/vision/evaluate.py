@@ -280,14 +280,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (AssetError, WeightsError, ValueError, OSError) as error:
         sys.stderr.write('evaluate: error: %s\n' % error)
         return 1
-    if args.json:
-        json_report.write(args.json, results)
+    saved = not args.json or json_report.save(args.json, results, 'evaluate')
     if args.robustness:
         print(robustness_table(results['robustness']))
         print('%d pairs per condition (%s), threshold %.3f, %s backbone on %s, weights sha256 %s'
               % (results['samples'], results['test_set'], results['threshold'],
                  results['precision'], results['device'], results['weights_sha256']))
-        return 0
+        return 0 if saved else 1
     print(table(results))
     presence = results['presence']
     print('Object absent/present (threshold %.3f): present %.2f%% found '
@@ -306,7 +305,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                                  results['colour_weight'], results['patch_weight'],
                                  results['precision'], results['device'],
                                  results['weights_sha256']))
-    return 0
+    return 0 if saved else 1
 
 
 if __name__ == '__main__':
