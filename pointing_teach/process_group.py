@@ -19,7 +19,9 @@ of its own) on machines without ``ros2 launch``. The group starts its children i
 :meth:`ProcessGroup.supervise` waits until one of them ends or the group is asked to stop (a
 signal). Then it stops the others: each gets SIGINT, as Ctrl-C gives a node, and whatever still
 runs after ``stop_timeout_s`` is killed. A child that ends by itself is reported with its exit
-status, and the group's status is that child's. Every wait is bounded.
+status, and the group's status is that child's. A child started with ``respawn``, as launch's
+``respawn=True``, is started again instead, if it had run ``respawn_after_s`` (a node that
+fails as it starts would fail again at once). Every wait is bounded.
 """
 
 import dataclasses
@@ -41,20 +43,28 @@ class GroupError(RuntimeError):
 
 @dataclasses.dataclass
 class Child:
-    """A started child: its name, command and process."""
+    """A started child: its name, command and process, and how often it was started again."""
 
     name: str
     command: List[str]
+    env: Optional[Dict[str, str]]
     process: subprocess.Popen
+    respawn: bool = False
+    started_at: float = dataclasses.field(default_factory=time.monotonic)
+    respawns: int = 0
 
 
 class ProcessGroup:
     """Children that live and end together; use as a context manager, which stops them."""
 
     def __init__(self, stop_timeout_s: float = 20.0,
-                 report: Callable[[str], None] = print) -> None:
-        """Stop children within ``stop_timeout_s``; ``report`` gets a line per start and end."""
+                 report: Callable[[str], None] = print, respawn_after_s: float = 10.0) -> None:
+        """Stop children within ``stop_timeout_s``; ``report`` gets a line per start and end.
+
+        A respawning child is started again only if it had run ``respawn_after_s``.
+        """
         self.stop_timeout_s = float(stop_timeout_s)
+        self.respawn_after_s = float(respawn_after_s)
         self.children: List[Child] = []
         self._report = report
         self._stop_requested = threading.Event()
@@ -65,16 +75,12 @@ class ProcessGroup:
     def __exit__(self, *exc_info: object) -> None:
         self.stop()
 
-    def start(self, name: str, command: Sequence[str],
-              env: Optional[Dict[str, str]] = None) -> Child:
+    def start(self, name: str, command: Sequence[str], env: Optional[Dict[str, str]] = None,
+              respawn: bool = False) -> Child:
         """Start ``command`` as the child ``name``; its output goes where this process's goes."""
-        try:
-            process = subprocess.Popen(list(command), env=env)
-        except OSError as error:
-            raise GroupError('cannot start %s (%s): %s' % (name, command[0], error)) from None
-        child = Child(name, list(command), process)
+        child = Child(name, list(command), env, _spawn(name, command, env), respawn)
         self.children.append(child)
-        self._report('started %s (pid %d)' % (name, process.pid))
+        self._report('started %s (pid %d)' % (name, child.process.pid))
         return child
 
     def request_stop(self) -> None:
@@ -119,6 +125,8 @@ class ProcessGroup:
         ended = None
         while ended is None and not self.stop_requested:
             ended = self.ended()
+            if ended is not None and ended.respawn and self._respawned(ended):
+                ended = None
             time.sleep(POLL_S)
         status = 0
         if ended is not None:
@@ -127,6 +135,26 @@ class ProcessGroup:
                          % (ended.name, describe_status(code)))
             status = code if code > 0 else 1
         return self.stop() or status
+
+    def _respawned(self, child: Child) -> bool:
+        """Start ``child`` again if it failed after running long enough; return whether it was.
+
+        One that ended as a stopped node does (a Ctrl-C from the terminal reaches every child
+        at once) is not.
+        """
+        ran_s = time.monotonic() - child.started_at
+        code = child.process.returncode
+        if ran_s < self.respawn_after_s or code in STOPPED or self.stop_requested:
+            return False
+        try:
+            child.process = _spawn(child.name, child.command, child.env)
+        except GroupError as error:
+            self._report(str(error))
+            return False
+        child.started_at, child.respawns = time.monotonic(), child.respawns + 1
+        self._report('%s ended (%s) after %.0f s: started again (pid %d)'
+                     % (child.name, describe_status(code), ran_s, child.process.pid))
+        return True
 
     def stop(self) -> int:
         """Stop every child still running; return 1 if one had to be killed, else 0.
@@ -157,6 +185,13 @@ class ProcessGroup:
                 child.process.wait()
                 killed = 1
         return killed
+
+
+def _spawn(name: str, command: Sequence[str], env: Optional[Dict[str, str]]) -> subprocess.Popen:
+    try:
+        return subprocess.Popen(list(command), env=env)
+    except OSError as error:
+        raise GroupError('cannot start %s (%s): %s' % (name, command[0], error)) from None
 
 
 def describe_status(code: int) -> str:

@@ -82,6 +82,13 @@ def test_a_world_for_the_hardware_is_refused(capsys) -> None:
     assert 'not --hardware' in capsys.readouterr().err
 
 
+def test_respawn_without_processes_is_refused(capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        cell.main(['cell', '--respawn'])
+    assert exit_info.value.code == 2
+    assert '--respawn restarts the processes of --processes: give both' in capsys.readouterr().err
+
+
 def test_the_localizer_and_finder_load_the_model_their_parameters_name(ros_context,
                                                                        tmp_path) -> None:
     weights = str(tmp_path / 'tiny.pt')

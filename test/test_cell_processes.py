@@ -40,6 +40,7 @@ from rclpy.time import Time
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 
+from pointing_teach.nodes import cell as cell_module
 from pointing_teach.sim.camera import VirtualCamera
 
 BIN = pathlib.Path(sys.executable).parent
@@ -157,12 +158,12 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, spin
         assert process.poll() is None, name + ' exited'
 
 
-def start_cell(tmp_path, *ros_args):
+def start_cell(tmp_path, *ros_args, options=()):
     """Start ``cell --processes --no-console``, its output in a file; return it and the file."""
     env = dict(os.environ, ROS_HOME=str(tmp_path / 'ros_home'), PYTHONUNBUFFERED='1')
     log = tmp_path / 'cell.log'
     with open(log, 'w') as out:
-        process = subprocess.Popen([str(BIN / 'cell'), '--processes', '--no-console',
+        process = subprocess.Popen([str(BIN / 'cell'), '--processes', '--no-console', *options,
                                     '--ros-args', *ros_args], env=env, stdout=out,
                                    stderr=subprocess.STDOUT)
     return process, log
@@ -220,3 +221,41 @@ def test_cell_processes_stops_every_node_when_one_cannot_start(tmp_path):
     assert 'cell: finder ended (status 1): stopping the others' in text
     for name, pid in child_pids(log).items():
         assert not os.path.exists('/proc/%d' % pid), name + ' still runs'
+
+
+def test_cell_processes_respawn_starts_a_node_that_died_again(tmp_path, ros_context, executor,
+                                                              spin_until):
+    cell, log = start_cell(tmp_path, options=('--respawn',))
+    try:
+        user = rclpy.create_node('respawn_user', context=ros_context)
+        executor.add_node(user)
+        deadline = time.monotonic() + 60.0
+        while 'finder' not in child_pids(log):
+            assert time.monotonic() < deadline and cell.poll() is None, log.read_text()[-3000:]
+            time.sleep(0.05)
+        started = time.monotonic()  # no earlier than the finder's start
+        find = user.create_client(Trigger, 'find_object')
+        assert find.wait_for_service(timeout_sec=90.0), 'the finder never came up'
+        time.sleep(max(0.0, started + cell_module.RESPAWN_AFTER_S + 1.0 - time.monotonic()))
+        first = child_pids(log)['finder']
+        os.kill(first, signal.SIGKILL)
+        deadline = time.monotonic() + 60.0
+        while 'cell: finder ended (signal SIGKILL)' not in log.read_text():
+            assert time.monotonic() < deadline and cell.poll() is None, log.read_text()[-3000:]
+            time.sleep(0.2)
+        again = [line for line in log.read_text().splitlines() if 'started again' in line]
+        assert len(again) == 1 and again[0].startswith('cell: finder ended (signal SIGKILL) after')
+        second = int(again[0].split('(pid ')[1].rstrip(')'))
+        assert second != first and os.path.exists('/proc/%d' % second)
+        # The new finder answers: a request sent before it is discovered is lost, so ask again.
+        deadline, answer = time.monotonic() + 90.0, None
+        while answer is None:
+            assert time.monotonic() < deadline, 'the started-again finder never answered'
+            future = find.call_async(Trigger.Request())
+            if spin_until(future.done, 5.0):
+                answer = future.result()
+        assert 'no object has been taught yet' in answer.message
+    finally:
+        cell.send_signal(signal.SIGINT)
+        status = cell.wait(timeout=60)
+    assert status == 0, log.read_text()[-3000:]

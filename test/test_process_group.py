@@ -14,6 +14,7 @@
 
 """The process group behind ``cell --processes``, with plain Python children (no ROS)."""
 
+import re
 import signal
 import sys
 import threading
@@ -92,6 +93,26 @@ def test_a_command_that_cannot_start_is_named():
     with group([]) as children:
         with pytest.raises(GroupError, match='^cannot start finder \\(/nonexistent/finder\\)'):
             children.start('finder', ['/nonexistent/finder'])
+
+
+def test_a_respawning_child_that_fails_after_running_a_while_is_started_again():
+    lines = []
+    with ProcessGroup(stop_timeout_s=3.0, report=lines.append, respawn_after_s=0.3) as children:
+        crashing = children.start('finder', python('import sys, time; time.sleep(0.5); '
+                                                   'sys.exit(1)'), respawn=True)
+        threading.Timer(2.5, children.request_stop).start()
+        assert children.supervise() == 0
+    assert crashing.respawns >= 2
+    assert any(re.match(r'finder ended \(status 1\) after \d+ s: started again \(pid \d+\)$',
+                        line) for line in lines), lines
+
+
+def test_a_respawning_child_that_fails_as_it_starts_ends_the_group():
+    with ProcessGroup(stop_timeout_s=3.0, report=[].append, respawn_after_s=5.0) as children:
+        failing = children.start('finder', python('import sys; sys.exit(4)'), respawn=True)
+        children.start('localizer', python(SERVING))
+        assert children.supervise() == 4
+    assert failing.respawns == 0
 
 
 def test_exit_statuses_in_words():

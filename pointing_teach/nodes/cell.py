@@ -62,6 +62,9 @@ HARDWARE_NODES = ('camera', 'dobot', 'localizer', 'finder', 'calibration', 'cons
 # How long --processes waits for sim_cell to link the emulated arm's port (its imports and the
 # world's sprites take a few seconds).
 ARM_PORT_TIMEOUT_S = 60.0
+# --respawn starts a failed node again only if it had run this long, s: one that fails as it
+# starts (a bad parameter) would fail again at once.
+RESPAWN_AFTER_S = 10.0
 
 
 # What the model nodes need to see each simulated world as the network was trained to
@@ -202,12 +205,17 @@ def main(args: Optional[List[str]] = None) -> int:
                         help='give every node a process of its own, as the launch file does: '
                              "the finder then tracks at the camera's rate (in one process, "
                              "the Python executor's GIL holds it to a few Hz)")
+    parser.add_argument('--respawn', action='store_true',
+                        help="with --processes: start a node that fails again, as launch's "
+                             'respawn does, if it had run %g s' % RESPAWN_AFTER_S)
     options = parser.parse_args(remove_ros_args(args)[1:])
     if options.hardware and options.world:
         parser.error('--world sets up the simulated cell, not --hardware')
+    if options.respawn and not options.processes:
+        parser.error('--respawn restarts the processes of --processes: give both')
     if options.processes:
         return run_processes(options.hardware, not options.no_console, options.world,
-                             ros_arguments(args[1:]))
+                             ros_arguments(args[1:]), options.respawn)
     print('cell: every node in this process; finder.track follows at only a few Hz here, '
           '--processes gives each node its own', flush=True)
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
@@ -215,14 +223,15 @@ def main(args: Optional[List[str]] = None) -> int:
                      threads=8)
 
 
-def run_processes(hardware: bool, console: bool, world: Optional[str],
-                  ros_args: List[str]) -> int:
+def run_processes(hardware: bool, console: bool, world: Optional[str], ros_args: List[str],
+                  respawn: bool = False) -> int:
     """Run each node of the cell as its own process until Ctrl-C or until one of them ends.
 
     Every node gets the same ROS arguments, and each takes its own from them: the package's
     parameter files and the ``world``'s (:func:`package_arguments`), then the simulated cell's
     own (where it keeps its files, the emulated arm's port), then the user's ``ros_args``, which
     so win. In simulation the ``dobot`` node starts once ``sim_cell`` has linked that port.
+    With ``respawn`` a node that fails after running ``RESPAWN_AFTER_S`` is started again.
     """
     names = [name for name in (HARDWARE_NODES if hardware else SIM_NODES)
              if console or name != 'console']
@@ -237,19 +246,20 @@ def run_processes(hardware: bool, console: bool, world: Optional[str],
     def command(name: str) -> List[str]:
         return [sys.executable, '-m', 'pointing_teach.executables', name] + arguments
 
-    group = ProcessGroup(report=lambda line: print('cell: ' + line, flush=True))
+    group = ProcessGroup(report=lambda line: print('cell: ' + line, flush=True),
+                         respawn_after_s=RESPAWN_AFTER_S)
     install_stop_handlers(group)
     with group:
         try:
             for name in names:
                 if name == 'dobot' and not hardware:
                     continue
-                group.start(name, command(name))
+                group.start(name, command(name), respawn=respawn)
             if not hardware:
                 if not group.wait_for(lambda: os.path.exists(link), ARM_PORT_TIMEOUT_S,
                                       "the emulated arm's port at %s" % link):
                     return 0
-                group.start('dobot', command('dobot'))
+                group.start('dobot', command('dobot'), respawn=respawn)
         except GroupError as error:
             print('error: %s' % error, flush=True)
             return group.stop() or 1
