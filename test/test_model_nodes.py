@@ -414,9 +414,11 @@ def test_not_found_prints_confidence_and_threshold_apart(cell, scene):
     cell.finder.set_parameters([Parameter('confidence_threshold', value=0.0)])
     found = cell.call('find_object').message
     confidence = float(found.split('confidence ')[1].split(';')[0])
-    # Just above the confidence: equal at two decimals, and still not found.
+    # Just above the confidence: equal at two decimals, and still not found. The confidence
+    # shown is rounded, so the true one lies below confidence + 0.005, but may lie above
+    # confidence + 0.004 (0.9845 shows as 0.98).
     cell.finder.set_parameters([Parameter('confidence_threshold',
-                                          value=min(1.0, confidence + 0.004))])
+                                          value=min(1.0, confidence + 0.005 - 1e-6))])
     message = cell.call('find_object').message
     shown = message.split('(confidence ')[1].split(')')[0].split(' is below the threshold ')
     assert len(shown) == 2 and shown[0] != shown[1], message
