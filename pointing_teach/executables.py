@@ -29,7 +29,7 @@ import importlib.metadata
 import os
 import signal
 import sys
-from typing import Optional
+from typing import List, Optional
 
 GROUP = 'pointing_teach.executables'
 INTERRUPTED = 130
@@ -62,6 +62,15 @@ def main(name: Optional[str] = None) -> int:
         return INTERRUPTED
 
 
+def command(name: str) -> List[str]:
+    """Return the command line that runs the executable ``name`` in a process of its own.
+
+    It runs this interpreter on this module, so it works wherever the package imports, whether
+    or not the console scripts lie beside the interpreter (a venv's bin/, colcon's lib/).
+    """
+    return [sys.executable, '-m', 'pointing_teach.executables', name]
+
+
 def _exit_interrupted(signum: int, frame: object) -> None:
     """End the process at once with status 130: a Ctrl-C while the imports run.
 
@@ -76,7 +85,7 @@ def _exit_interrupted(signum: int, frame: object) -> None:
 
 if __name__ == '__main__':
     # python -m pointing_teach.executables NAME [ARG ...]: the executable NAME, as the console
-    # script NAME would run it (cell --processes starts its nodes so).
+    # script NAME would run it (see command).
     if len(sys.argv) < 2:
         print('usage: python -m pointing_teach.executables NAME [ARG ...]', file=sys.stderr)
         sys.exit(2)

@@ -40,11 +40,11 @@ def test_an_unknown_name_is_refused_with_what_to_do(capsys):
 
 
 def test_python_m_runs_an_executable_by_name_and_says_how_without_one():
-    module = [sys.executable, '-m', 'pointing_teach.executables']
-    named = subprocess.run(module + ['benchmark', '--help'], capture_output=True, text=True,
-                           timeout=60)
+    named = subprocess.run(executables.command('benchmark') + ['--help'], capture_output=True,
+                           text=True, timeout=60)
     assert named.returncode == 0 and named.stdout.startswith('usage: benchmark')
-    bare = subprocess.run(module, capture_output=True, text=True, timeout=60)
+    bare = subprocess.run(executables.command('benchmark')[:-1], capture_output=True, text=True,
+                          timeout=60)
     assert bare.returncode == 2
     assert bare.stderr == 'usage: python -m pointing_teach.executables NAME [ARG ...]\n'
 

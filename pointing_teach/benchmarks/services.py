@@ -36,6 +36,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
+from pointing_teach import executables
 from pointing_teach.benchmarks.model import CAMERA_SIZE, timings
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.vision.assets import AssetError
@@ -92,10 +93,9 @@ def _start_nodes(args: argparse.Namespace, library: str, log_dir: str) -> List[s
     }
     processes = []
     for name, parameters in commands.items():
-        code = 'import sys; from pointing_teach.nodes.%s_node import main; sys.exit(main())' % name
         log = open(os.path.join(log_dir, name + '.log'), 'wb')
         processes.append(subprocess.Popen(
-            [sys.executable, '-c', code, '--ros-args'] + parameters,
+            executables.command(name) + ['--ros-args'] + parameters,
             stdout=log, stderr=subprocess.STDOUT))
     return processes
 

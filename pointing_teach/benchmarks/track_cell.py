@@ -33,6 +33,7 @@ import threading
 import time
 from typing import Callable, Dict, List, NamedTuple
 
+from pointing_teach import executables
 from pointing_teach.benchmarks.timing import cpu_model, cpu_seconds
 
 DESCRIPTION = ("the simulated cell tracking at the camera's rate: object_pixel messages a "
@@ -174,9 +175,9 @@ def run(args: argparse.Namespace) -> int:
 
     configure_middleware()
     use_own_domain()
-    command = [sys.executable, '-m', 'pointing_teach.executables', 'cell', '--no-console',
-               '--world', 'realistic'] + ([] if args.one_process else ['--processes']) + [
-               '--ros-args', '-p', 'finder:threads:=%d' % args.threads]
+    command = executables.command('cell') + ['--no-console', '--world', 'realistic'] + (
+        [] if args.one_process else ['--processes']) + [
+        '--ros-args', '-p', 'finder:threads:=%d' % args.threads]
     with tempfile.TemporaryDirectory() as home:
         log_path = os.path.join(home, 'cell.log')
         with open(log_path, 'w') as log:
@@ -201,8 +202,10 @@ def run(args: argparse.Namespace) -> int:
             figures = _flow(node, cell, count, stamps, lambda: _children(log_path, cell.pid),
                             args.seconds)
         except RuntimeError as error:
-            print('benchmark track-cell: %s (the cell said: %s)' % (
-                error, open(log_path).read()[-1500:]), file=sys.stderr)
+            with open(log_path, errors='replace') as log:
+                said = log.read()[-1500:]
+            print('benchmark track-cell: %s (the cell said: %s)' % (error, said),
+                  file=sys.stderr)
             return 1
         finally:
             shutdown_executor(executor, spinner)

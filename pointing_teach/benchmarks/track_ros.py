@@ -38,6 +38,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
+from pointing_teach import executables
 from pointing_teach.benchmarks.services import stop_nodes
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import add_sequence_arguments, CAMERAS, \
@@ -74,9 +75,8 @@ def _start_finder(args: argparse.Namespace, scratch: str,
                   '-p', 'precision:=' + args.precision, '-p', 'threads:=%d' % args.threads]
     if args.weights:
         parameters += ['-p', 'weights:=' + os.path.abspath(args.weights)]
-    code = 'import sys; from pointing_teach.nodes.finder_node import main; sys.exit(main())'
     log = open(os.path.join(scratch, 'finder.log'), 'wb')
-    return subprocess.Popen([sys.executable, '-c', code, '--ros-args'] + parameters,
+    return subprocess.Popen(executables.command('finder') + ['--ros-args'] + parameters,
                             stdout=log, stderr=subprocess.STDOUT)
 
 

@@ -43,6 +43,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
+from pointing_teach import executables
 from pointing_teach.library import ros_home
 from pointing_teach.nodes.calibration_node import CalibrationNode
 from pointing_teach.nodes.camera_node import CameraNode
@@ -244,7 +245,7 @@ def run_processes(hardware: bool, console: bool, world: Optional[str], ros_args:
     configure_middleware()  # the children inherit the environment it sets
 
     def command(name: str) -> List[str]:
-        return [sys.executable, '-m', 'pointing_teach.executables', name] + arguments
+        return executables.command(name) + arguments
 
     group = ProcessGroup(report=lambda line: print('cell: ' + line, flush=True),
                          respawn_after_s=RESPAWN_AFTER_S)

@@ -45,7 +45,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 import yaml
 
-from pointing_teach import json_report
+from pointing_teach import executables, json_report
 from pointing_teach.nodes.cell import (build_cell, parameter_arguments, SIM_NODES,
                                        sim_state_overrides, world_parameters, WORLDS)
 from pointing_teach.nodes.finder_node import USAGE as FINDER_USAGE
@@ -182,8 +182,8 @@ class Demo:
 
     def _start_apart(self, name: str, parameters: List[Parameter]) -> None:
         """Start node ``name`` as a process of its own; return once its services answer."""
-        self.apart.start(name, [sys.executable, '-m', 'pointing_teach.executables', name,
-                                '--ros-args'] + parameter_arguments({name: parameters}))
+        self.apart.start(name, executables.command(name) + ['--ros-args']
+                         + parameter_arguments({name: parameters}))
         client = self.client.create_client(Trigger, SERVICES_APART[name])
         try:
             self.apart.wait_for(lambda: client.service_is_ready() or not rclpy.ok(),
