@@ -62,9 +62,13 @@ def test_track_ros_has_the_finder_process_track_from_the_find_over_ros(tmp_path)
 def test_track_cell_tracks_in_the_cell_of_processes_and_names_them(tmp_path):
     out = _benchmark('track-cell', '--seconds', '2', cwd=tmp_path)
     assert out.startswith('cell one process a node, realistic world')
-    still = float(out.split('object still, 2 s: ')[1].split()[0])
-    picking = float(out.split('while the arm picks it, ')[1].split(': ')[1].split()[0])
-    assert still > 0 and picking > 0, out
+    for line in (out.split('object still, 2 s: ')[1].splitlines()[0],
+                 out.split('while the arm picks it, ')[1].split(': ')[1].splitlines()[0]):
+        answers = float(line.split()[0])
+        frames = float(line.split(' of ')[1].split()[0])
+        answered = float(line.split('(')[1].split(' %')[0])
+        assert 0 < answers <= frames * 1.1 and frames > 5, out  # the camera runs at 30 fps
+        assert abs(answered - 100 * answers / frames) < 0.5, out  # both printed rounded
     shares = out.split('share of a core while still: ')[1]
     for name in ('sim_cell', 'localizer', 'finder', 'calibration', 'dobot'):
         assert name + ' ' in shares

@@ -46,10 +46,16 @@ POINTINGS = 3
 
 
 class Figures(NamedTuple):
-    """What the benchmark measured: rates in object_pixel messages a second."""
+    """What the benchmark measured: rates in messages a second.
+
+    ``*_hz`` count object_pixel, ``*_camera_hz`` the frames sim_cell rendered meanwhile: the
+    finder cannot answer more often than frames come.
+    """
 
     still_hz: float
+    still_camera_hz: float
     picking_hz: float
+    picking_camera_hz: float
     pick_s: float
     shares: Dict[str, float]  # process name: share of a core while the object lay still
 
@@ -80,6 +86,12 @@ def _shares(pids: Dict[str, int], seconds: float) -> Dict[str, float]:
     time.sleep(seconds)
     elapsed = time.monotonic() - started
     return {name: (cpu_seconds(pid) - before[name]) / elapsed for name, pid in pids.items()}
+
+
+def _rate(answers_hz: float, frames_hz: float) -> str:
+    """Return the tracking rate beside the camera's, and the share of frames answered."""
+    return '%.1f object_pixel a second, of %.1f frames a second (%.1f %% answered)' % (
+        answers_hz, frames_hz, 100.0 * answers_hz / frames_hz if frames_hz else 0.0)
 
 
 def _flow(node, cell: subprocess.Popen, count: List[int], stamps: List[int],
@@ -150,12 +162,14 @@ def _flow(node, cell: subprocess.Popen, count: List[int], stamps: List[int],
     if not future.done() or not future.result().results[0].successful:
         raise RuntimeError('could not set finder.track')
     time.sleep(2.0)  # past the first frames of the track
-    counted, started = count[0], time.monotonic()
+    counted, frames, started = count[0], len(stamps), time.monotonic()
     shares = _shares(processes(), seconds)
-    still_hz = (count[0] - counted) / (time.monotonic() - started)
-    counted = count[0]
+    elapsed = time.monotonic() - started
+    still = ((count[0] - counted) / elapsed, (len(stamps) - frames) / elapsed)
+    counted, frames = count[0], len(stamps)
     pick_s = call('pick')
-    return Figures(still_hz, (count[0] - counted) / pick_s, pick_s, shares)
+    return Figures(*still, (count[0] - counted) / pick_s, (len(stamps) - frames) / pick_s,
+                   pick_s, shares)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -220,8 +234,10 @@ def run(args: argparse.Namespace) -> int:
     print('cell %s, realistic world, finder threads %s, %s, %d cores'
           % ('in one process' if args.one_process else 'one process a node',
              args.threads or "torch's choice", cpu_model(), os.cpu_count() or 0))
-    print('object still, %.0f s: %.1f object_pixel a second' % (args.seconds, figures.still_hz))
-    print('while the arm picks it, %.1f s: %.1f a second' % (figures.pick_s, figures.picking_hz))
+    print('object still, %.0f s: %s' % (
+        args.seconds, _rate(figures.still_hz, figures.still_camera_hz)))
+    print('while the arm picks it, %.1f s: %s' % (figures.pick_s, _rate(
+        figures.picking_hz, figures.picking_camera_hz)))
     print('share of a core while still: ' + ', '.join(
         '%s %.0f %%' % (name, 100 * share) for name, share in figures.shares.items()))
     return 0
