@@ -29,7 +29,8 @@ from rclpy.executors import MultiThreadedExecutor
 from std_msgs.msg import String
 
 from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
-                                          FASTDDS_PROFILE, shutdown_executor,
+                                          FASTDDS_PROFILE, InlineCallbackGroup,
+                                          InlineMultiThreadedExecutor, shutdown_executor,
                                           spin_until_shutdown, use_own_domain)
 
 
@@ -105,6 +106,40 @@ def test_shutdown_waits_for_a_running_callback_before_nodes_go(ros_context):
     assert shutdown_executor(executor, spinner, timeout_s=5.0)
     node.destroy_node()
     assert outcome[:1] == ['published'] and not spinner.is_alive()
+
+
+def test_inline_callbacks_run_on_the_spinning_thread_and_others_in_the_pool(ros_context):
+    node = rclpy.create_node('inline_and_pooled', context=ros_context)
+    publisher = node.create_publisher(String, 'inline', 10)
+    threads, inline_during_slow, slow_running = {'inline': set(), 'pooled': set()}, [], []
+
+    def inline(_: String) -> None:
+        threads['inline'].add(threading.current_thread().name)
+        if slow_running:
+            inline_during_slow.append(True)
+
+    def slow() -> None:  # holds a pool thread, as a pick does
+        threads['pooled'].add(threading.current_thread().name)
+        slow_running.append(True)
+        time.sleep(0.3)
+        slow_running.clear()
+    node.create_subscription(String, 'inline', inline, 10, callback_group=InlineCallbackGroup())
+    node.create_timer(0.05, slow, callback_group=MutuallyExclusiveCallbackGroup())
+    executor = InlineMultiThreadedExecutor(num_threads=2, context=ros_context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True, name='spinner')
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while not inline_during_slow and time.monotonic() < deadline:
+            publisher.publish(String(data='target'))
+            time.sleep(0.02)
+    finally:
+        assert shutdown_executor(executor, spinner, timeout_s=5.0)
+        node.destroy_node()
+    assert threads['inline'] == {'spinner'}
+    assert threads['pooled'] and 'spinner' not in threads['pooled']
+    assert inline_during_slow  # a pooled callback that blocks does not hold the inline ones
 
 
 def test_a_subscription_destroyed_while_the_executor_builds_its_wait_set_ends_no_spin(

@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, ParameterTable
-from pointing_teach.nodes.runtime import run_node, StartupError
+from pointing_teach.nodes.runtime import InlineCallbackGroup, run_node, StartupError
 from pointing_teach.robot import protocol
 from pointing_teach.robot.kinematics import WorkspaceError
 from pointing_teach.robot.magician import (
@@ -131,8 +131,9 @@ class DobotNode(GuardedNode):
         self._joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._pose_pub = self.create_publisher(PoseStamped, 'dobot/pose', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # Only stores the message: 30 a second while the finder tracks, too many for the pool.
         self.create_subscription(PointStamped, 'object_position', self._on_target, 10,
-                                 callback_group=control)
+                                 callback_group=InlineCallbackGroup())
         self.create_service(Trigger, 'pick', self._on_pick, callback_group=moving)
         self.create_service(Trigger, 'home', self._on_home, callback_group=moving)
         self.create_service(SetBool, 'dobot/suction', self._on_suction, callback_group=moving)

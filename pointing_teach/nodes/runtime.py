@@ -23,6 +23,7 @@ import time
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
                               InvalidParameterValueException)
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
@@ -72,6 +73,39 @@ def configure_middleware() -> None:
     if os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp').startswith('rmw_fastrtps') \
             and not any(os.environ.get(name) for name in PROFILE_VARIABLES):
         os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
+
+
+class InlineCallbackGroup(MutuallyExclusiveCallbackGroup):
+    """Short callbacks, run one at a time on the thread that spins the executor.
+
+    :class:`InlineMultiThreadedExecutor` (the one :func:`run_nodes` makes) runs them there
+    instead of handing each to its worker pool, whose hand-over costs more than a callback
+    that only stores a message (the arm driver's 30 Hz ``object_position`` while the finder
+    tracks). A callback in this group must never block: while it runs, nothing else starts.
+    Other executors treat the group as any mutually exclusive one.
+    """
+
+
+class InlineMultiThreadedExecutor(MultiThreadedExecutor):
+    """A MultiThreadedExecutor that runs :class:`InlineCallbackGroup` callbacks where it spins.
+
+    Measured on the 2-core AMD EPYC: the arm driver alone with ``object_position`` at 30 Hz
+    took 8.5-9.3 % of a core on Jazzy's MultiThreadedExecutor and 4.9 % on a
+    SingleThreadedExecutor. Every other callback still goes to the pool.
+    """
+
+    def wait_for_ready_callbacks(self, *args, **kwargs):
+        """Return the next callback for the pool, running the inline ones met before it.
+
+        The same arguments keep the base class's generator, and so its timeout, from one
+        callback to the next.
+        """
+        while True:
+            handler, entity, node = super().wait_for_ready_callbacks(*args, **kwargs)
+            if not isinstance(getattr(entity, 'callback_group', None), InlineCallbackGroup):
+                return handler, entity, node
+            handler()
+            handler.result()  # raises what the callback raised, as SingleThreadedExecutor does
 
 
 def shutdown_executor(executor: Executor, spinner: Optional[threading.Thread] = None,
@@ -196,7 +230,8 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     before anything starts.
 
     The executor is multithreaded so that slow callbacks (inference, arm motion) in their own
-    callback groups never stall subscriptions or a stop service. It gets at least ``threads``
+    callback groups never stall subscriptions or a stop service; callbacks of an
+    :class:`InlineCallbackGroup` run on its spinning thread. It gets at least ``threads``
     threads, not one per core: on a 2-core machine a pick and an inference would otherwise hold
     every thread. ``executor``, if given, makes the executor instead, which then spins on a
     worker thread (see :func:`run_node`).
@@ -222,7 +257,7 @@ def _spin_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[st
         # threads are torn down at exit ("terminate called without an active exception").
         rclpy.init(args=args)
         nodes = list(make_nodes())
-        spinning = executor() if executor is not None else MultiThreadedExecutor(
+        spinning = executor() if executor is not None else InlineMultiThreadedExecutor(
             num_threads=max(threads, os.cpu_count() or 1))
         for node in nodes:
             spinning.add_node(node)
