@@ -250,5 +250,10 @@ class SimCellNode(GuardedNode):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """Run the simulated cell."""
-    return run_node(SimCellNode, args, USAGE)
+    """Run the simulated cell, its callbacks one at a time.
+
+    None of them waits: a frame is rendered in 7-10 ms, and the services change the world
+    under the same lock (the emulated arm serves its pty on a thread of its own). A
+    multithreaded executor cost 53-56 % of a core at 30 fps, one at a time 48-50 %.
+    """
+    return run_node(SimCellNode, args, USAGE, one_at_a_time=True)
