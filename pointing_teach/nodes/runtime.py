@@ -209,7 +209,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
 
     With ``one_at_a_time`` its callbacks run one after the other on a SingleThreadedExecutor,
     for a node that needs no callback to run beside another: the localizer and the finder,
-    which take the latest image before inference starts. On rclpy Jazzy a
+    which take the latest image before inference starts, the calibration node and sim_cell,
+    whose callbacks never wait. On rclpy Jazzy a
     MultiThreadedExecutor hands every event to its pool and costs a 30 fps 640x480 camera a
     third of a core, which the model then lacks; the single-threaded one costs a twentieth.
     (rclpy.experimental's EventsExecutor hung in its shutdown while a callback ran.) The
