@@ -16,11 +16,15 @@
 
 import json
 import math
+from pathlib import Path
+import shutil
 
 import pytest
 
 from pointing_teach.benchmarks.cli import main
 from pointing_teach.benchmarks.tables import summary, TableRound
+from pointing_teach.vision.pointing_tests import limits
+from pointing_teach.vision.weights_io import load_weights, SHIPPED
 
 
 def a_round(**changes) -> TableRound:
@@ -90,6 +94,28 @@ def test_benchmark_tables_chooses_the_pointing_tests_with_them_off(tmp_path, cap
             % (chosen['max_attention_elsewhere'], *chosen['hand_reach_px'])) in out
     assert chosen['chosen_on'] == ('benchmark tables --choose-pointing-tests, train split, '
                                    'seeds 0-1')
+
+
+def test_benchmark_tables_writes_the_pointing_tests_it_chooses_into_the_weights_named(
+        tmp_path, capsys):
+    weights = tmp_path / 'mine.pt'
+    shutil.copyfile(SHIPPED, weights)
+    shipped_before = Path(SHIPPED).read_bytes()
+    assert main(['tables', '--rounds', '2', '--weights', str(weights), '--json',
+                 str(tmp_path / 'tables.json'), '--choose-pointing-tests', '--write']) == 0
+    out = capsys.readouterr().out
+    assert 'stored them in %s' % weights in out and 'store them: python' not in out
+    chosen = json.loads((tmp_path / 'tables.json').read_text())['summary']['pointing_tests']
+    _, info = load_weights(str(weights), precision='float32')
+    assert limits(info) == (chosen['max_attention_elsewhere'], tuple(chosen['hand_reach_px']))
+    assert weights.read_bytes() != shipped_before  # written, not only printed
+    assert Path(SHIPPED).read_bytes() == shipped_before
+
+
+@pytest.mark.parametrize('argv', [['--write'], ['--write', '--choose-pointing-tests']])
+def test_benchmark_tables_write_needs_the_choice_and_a_weights_file(argv, capsys):
+    assert main(['tables', '--rounds', '1'] + argv) == 2
+    assert 'error: --write stores the pointing tests' in capsys.readouterr().err
 
 
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):

@@ -201,9 +201,14 @@ def choose_pointing_tests(rounds: List[TableRound], args: argparse.Namespace) ->
           % (len(teaches), len(right), len(wrong), most, *reach, sum(map(refused, right)),
              len(right), 100.0 * sum(map(refused, right)) / len(right),
              sum(map(refused, wrong)), len(wrong)))
-    print('store them: python -m pointing_teach.vision.pointing_tests --weights %s --write '
-          "--max-attention-elsewhere %g --hand-reach %g %g --chosen-on '%s'"
-          % (args.weights or 'WEIGHTS', most, *reach, chosen_on))
+    if args.write:
+        pointing_tests.write(args.weights, most, reach, chosen_on)
+        print('stored them in %s (its sha256 changed: teach the objects taught with it again)'
+              % args.weights)
+    else:
+        print('store them: python -m pointing_teach.vision.pointing_tests --weights %s --write '
+              "--max-attention-elsewhere %g --hand-reach %g %g --chosen-on '%s' (or run this "
+              'again with --write)' % (args.weights or 'WEIGHTS', most, *reach, chosen_on))
     return {'max_attention_elsewhere': most, 'hand_reach_px': list(reach),
             'chosen_on': chosen_on}
 
@@ -255,6 +260,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'pointing once, then print the limits chosen on the teaches on '
                              'the target (pointing_tests.choose) and the command that stores '
                              'them in the weights file: for weights of your own')
+    parser.add_argument('--write', action='store_true',
+                        help='with --choose-pointing-tests: store the limits chosen in the '
+                             '--weights file (its sha256 changes: objects taught with it must '
+                             'be taught again)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -262,6 +271,11 @@ def run(args: argparse.Namespace) -> int:
     if args.rounds < 1 or args.repoint < 0:
         sys.stderr.write('benchmark tables: error: --rounds must be at least 1 and --repoint '
                          'at least 0\n')
+        return 2
+    if args.write and not (args.choose_pointing_tests and args.weights):
+        sys.stderr.write('benchmark tables: error: --write stores the pointing tests that '
+                         '--choose-pointing-tests chooses in the file --weights names: give '
+                         'both (to change the shipped weights, copy them and name the copy)\n')
         return 2
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -317,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
     if args.choose_pointing_tests:
         try:
             figures['pointing_tests'] = choose_pointing_tests(rounds, args)
-        except ValueError as error:
+        except (ValueError, WeightsError, OSError) as error:  # --write: a file it cannot write
             sys.stderr.write('benchmark tables: error: %s\n' % error)
             return 1
     report = {'summary': figures,
