@@ -26,14 +26,14 @@ from typing import List, Optional
 from geometry_msgs.msg import PointStamped
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
 from pointing_teach.nodes.cell import build_cell, sim_state_overrides
 from pointing_teach.nodes.console_node import stamp_seconds
-from pointing_teach.nodes.runtime import shutdown_executor, spin_until_shutdown
+from pointing_teach.nodes.runtime import (InlineMultiThreadedExecutor, shutdown_executor,
+                                          spin_until_shutdown)
 from pointing_teach.nodes.trigger_client import call_trigger
 
 CHROMIUM = '/usr/bin/chromium'
@@ -69,7 +69,7 @@ class ConsoleCell:
         self.client.create_subscription(Image, 'image_raw', self._count_frame,
                                         qos_profile_sensor_data)
         self._position = self.client.create_publisher(PointStamped, 'object_position', 10)
-        self.executor = MultiThreadedExecutor(num_threads=8, context=self.context)
+        self.executor = InlineMultiThreadedExecutor(num_threads=8, context=self.context)
         for node in list(self.nodes.values()) + [self.client]:
             self.executor.add_node(node)
         self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),

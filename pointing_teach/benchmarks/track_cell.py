@@ -31,7 +31,7 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Callable, Dict, List, NamedTuple
+from typing import Callable, Dict, List, NamedTuple, Tuple
 
 from pointing_teach import executables
 from pointing_teach.benchmarks.timing import cpu_model, cpu_seconds
@@ -161,15 +161,18 @@ def _flow(node, cell: subprocess.Popen, count: List[int], stamps: List[int],
         time.sleep(0.01)
     if not future.done() or not future.result().results[0].successful:
         raise RuntimeError('could not set finder.track')
+
+    def rates(since: Tuple[int, int], seconds: float) -> Tuple[float, float]:
+        """Return object_pixel and frames a second over ``seconds`` since the counts given."""
+        return (count[0] - since[0]) / seconds, (len(stamps) - since[1]) / seconds
+
     time.sleep(2.0)  # past the first frames of the track
-    counted, frames, started = count[0], len(stamps), time.monotonic()
+    since, started = (count[0], len(stamps)), time.monotonic()
     shares = _shares(processes(), seconds)
-    elapsed = time.monotonic() - started
-    still = ((count[0] - counted) / elapsed, (len(stamps) - frames) / elapsed)
-    counted, frames = count[0], len(stamps)
+    still = rates(since, time.monotonic() - started)
+    since = (count[0], len(stamps))
     pick_s = call('pick')
-    return Figures(*still, (count[0] - counted) / pick_s, (len(stamps) - frames) / pick_s,
-                   pick_s, shares)
+    return Figures(*still, *rates(since, pick_s), pick_s, shares)
 
 
 def run(args: argparse.Namespace) -> int:

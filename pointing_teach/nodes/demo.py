@@ -37,7 +37,6 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
@@ -50,9 +49,10 @@ from pointing_teach.nodes.cell import (build_cell, parameter_arguments, SIM_NODE
                                        sim_state_overrides, world_parameters, WORLDS)
 from pointing_teach.nodes.finder_node import USAGE as FINDER_USAGE
 from pointing_teach.nodes.image_codec import image_to_array
-from pointing_teach.nodes.runtime import (configure_middleware, interrupt_nodes,
-                                          shutdown_executor, spin_until_shutdown,
-                                          StallWatchdog, StartupError, use_own_domain)
+from pointing_teach.nodes.runtime import (configure_middleware, InlineMultiThreadedExecutor,
+                                          interrupt_nodes, shutdown_executor,
+                                          spin_until_shutdown, StallWatchdog, StartupError,
+                                          use_own_domain)
 from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
                                                  shutdown_raises_shut_down)
 from pointing_teach.process_group import describe_status, GroupError, ProcessGroup
@@ -157,7 +157,7 @@ class Demo:
         self.viewers = [by_name[name] for name in ('localizer', 'finder', 'calibration')
                         if name in by_name]
         self.client = rclpy.create_node('demo')
-        self.executor = MultiThreadedExecutor(num_threads=8)
+        self.executor = InlineMultiThreadedExecutor(num_threads=8)
         for node in self.nodes + [self.client]:
             self.executor.add_node(node)
         self.topics = {topic: Latest(self.client, kind, topic) for topic, kind in (
