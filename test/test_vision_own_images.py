@@ -20,13 +20,15 @@ import pathlib
 import cv2
 import numpy as np
 import pytest
+import torch
 from test_vision_training import easy_generator, TINY
 
 from pointing_teach.vision import evaluate, train as train_cli
 from pointing_teach.vision.assets import AssetError, load_backdrop_folder
-from pointing_teach.vision.data import MixedGenerator, own_generator, OwnImages
+from pointing_teach.vision.data import MixedGenerator, own_generator, OwnImages, VALIDATION_SEED
+from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model
-from pointing_teach.vision.scenes import photo_backdrop
+from pointing_teach.vision.scenes import photo_backdrop, SceneConfig
 from pointing_teach.vision.train import train, TrainConfig
 from pointing_teach.vision.weights_io import save_weights
 
@@ -152,3 +154,28 @@ def test_evaluate_reports_on_the_user_s_folders(tmp_path, capsys) -> None:
     assert 'Table II' in out
     assert 'user folders: objects %s, hands %s, backdrops %s' % (
         own.objects, own.hands, own.backdrops) in out
+
+
+def test_thresholds_are_calibrated_on_the_pairs_named(tmp_path) -> None:
+    own = own_folders(tmp_path)
+    source = str(tmp_path / 'source.pt')
+    torch.manual_seed(0)
+    save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {}, views=1)
+
+    def calibrated(name: str, *flags: str) -> PointingModel:
+        out = tmp_path / name
+        assert train_cli.main(['--calibrate', source, '--out', str(out), '--views', '1',
+                               '--other-turns', '--threads', '1', '--calibration-pairs', '6',
+                               *flags]) == 0
+        return PointingModel.load(str(out / 'weights.pt'))
+
+    mine = ['--hands', own.hands, '--hand-direction', '0', '--own-share', '1']
+    font_alone = calibrated('font_alone')
+    on_font = calibrated('on_font', *mine, '--calibrate-on', 'font')
+    on_mix = calibrated('on_mix', *mine)
+    assert on_font.threshold == font_alone.threshold != on_mix.threshold
+    assert on_font.metrics['threshold_calibration'] == 'train split, seed %d, 6 + 6 pairs' % (
+        VALIDATION_SEED)
+    assert on_mix.metrics['threshold_calibration'].startswith(
+        'train split, own images mixed in, seed')
+    assert on_mix.metrics['hand_presence']['pairs'] == 6

@@ -47,7 +47,8 @@ rescaled, relit and blurred (:class:`~.conditions.TrainingChanges`); ``--camera-
 shows that share of the exemplars and search images through a webcam's light and sensor
 (:class:`~.conditions.CameraChanges`).
 ``--objects``, ``--hands`` and ``--backdrops`` draw ``--own-share`` of the pairs from the user's
-images (:class:`~.data.MixedGenerator`); the thresholds are then calibrated on that mix.
+images (:class:`~.data.MixedGenerator`); the thresholds are then calibrated on that mix, or with
+``--calibrate-on font`` on the font's pairs alone; ``--calibration-pairs`` sets how many.
 ``--device`` picks the device (:mod:`.devices`). Under ``torchrun --nproc-per-node N`` the run
 is data-parallel (:mod:`.distributed`): ``--batch-size`` is the global batch, each rank trains
 on its shard, rank 0 alone writes. The batch negatives of the finder phase are then those of
@@ -78,7 +79,7 @@ from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOIC
 from pointing_teach.vision.distributed import backend, mean_over_ranks, Ranks
 from pointing_teach.vision.distributed import start as start_ranks, stop as stop_ranks
 from pointing_teach.vision.figures import sample_figure
-from pointing_teach.vision.hand import calibrate as calibrate_hand
+from pointing_teach.vision.hand import calibrate as calibrate_hand, CALIBRATION_PAIRS
 from pointing_teach.vision.metrics import hits
 from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres, ModelConfig,
                                          STRIDE)
@@ -118,6 +119,8 @@ FINE_TUNE_WARMUP_STEPS = 50
 # hands as well; on the held-out test hands it learned them 2 points less (docs/own_data.md,
 # "Blending").
 FINE_TUNE_BLEND = 0.5
+# Where the thresholds are calibrated: the run's own training pairs, or the font's alone.
+CALIBRATION_SOURCES = ('training', 'font')
 FINAL_PHASE = ((0, (0, 0)), (0, (1, 1)))  # both early phases end before step 0
 BASELINES = {
     'fc': dataclasses.replace(SHIPPED_MODEL, head='fc'),
@@ -704,6 +707,16 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--calibrate', metavar='WEIGHTS',
                         help="train nothing: calibrate this weights file's network for the "
                              'finder rule the flags name, and write it as a run would')
+    parser.add_argument('--calibrate-on', choices=CALIBRATION_SOURCES, default='training',
+                        help="pairs the thresholds are calibrated on: 'training', those the "
+                             "run trains on (with --own-share's mix), or 'font', the font's "
+                             "training split alone, which keeps the font's operating point "
+                             'when your own images are mixed in (default %(default)s)')
+    parser.add_argument('--calibration-pairs', type=int, default=CALIBRATION_PAIRS,
+                        help='present and as many absent training pairs the presence '
+                             'threshold of each rule is calibrated on; more cost time and '
+                             'place it more surely; the hand threshold is calibrated on as '
+                             'many scenes with a hand and without (default %(default)s)')
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         help='steps with no / one exemplar distractor (default %d %d, 0 0 with '
                              '--init)' % tuple(end for end, _ in defaults.curriculum))
@@ -739,11 +752,13 @@ def finder_rules(args: argparse.Namespace, scene: SceneConfig) -> List[FinderRul
 
 
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
-           scene: SceneConfig, generator: SceneGenerator, out_dir: str, ship: bool,
-           views: int, rules: Sequence[FinderRule]) -> None:
+           scene: SceneConfig, generator: Union[SceneGenerator, MixedGenerator], out_dir: str,
+           ship: bool, views: int, rules: Sequence[FinderRule],
+           pairs: int = CALIBRATION_PAIRS) -> None:
     """Calibrate a threshold for each matching rule, then write weights, metrics, curves.
 
-    The first rule is the file's own; the others are its ``other_rules``.
+    The thresholds are calibrated on ``pairs`` present and absent pairs of ``generator``. The
+    first rule is the file's own; the others are its ``other_rules``.
     """
     model = result['model']
     threshold, hand_threshold, other_rules = 0.5, None, []
@@ -755,15 +770,16 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     if model_config.head == 'pointing':
         # Calibrated on training objects and hands: the test split stays unseen.
         thresholds = [calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, 400, True, views, each),
-            presence_scores(model, generator, VALIDATION_SEED, 400, False, views, each))
+            presence_scores(model, generator, VALIDATION_SEED, pairs, True, views, each),
+            presence_scores(model, generator, VALIDATION_SEED, pairs, False, views, each))
             for each in rules]
         threshold = thresholds[0]
         other_rules = [rule_record(views, each, value)
                        for each, value in zip(rules[1:], thresholds[1:])]
-        metrics['threshold_calibration'] = 'train split, seed %d, 400 + 400 pairs' % (
-            VALIDATION_SEED)
-        hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views)
+        metrics['threshold_calibration'] = '%s, seed %d, %d + %d pairs' % (
+            'train split, own images mixed in' if isinstance(generator, MixedGenerator)
+            else 'train split', VALIDATION_SEED, pairs, pairs)
+        hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views, pairs)
     else:
         views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
@@ -778,8 +794,9 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
                     phase_boundaries(train_config, scene))
 
 
-def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: SceneGenerator,
-              views: int, rules: Sequence[FinderRule]) -> int:
+def calibrate(args: argparse.Namespace, train_config: TrainConfig,
+              generator: Union[SceneGenerator, MixedGenerator], views: int,
+              rules: Sequence[FinderRule]) -> int:
     """Write ``args.calibrate``'s network, calibrated for ``views`` and ``rules``, as a run would.
 
     Its metrics (the training run's) are kept; the threshold and its calibration are new.
@@ -792,7 +809,8 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig, generator: Sc
                      % (args.calibrate, views, ', '.join(map(str, rules)), args.out))
     finish({'model': model, 'history': [], 'metrics': info['metrics'],
             'wall_s': info['metrics'].get('wall_s')}, model.config, train_config,
-           generator.config, generator, args.out, args.ship, views, rules)
+           generator.config, generator, args.out, args.ship, views, rules,
+           args.calibration_pairs)
     return 0
 
 
@@ -870,9 +888,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.workers < 0:
         sys.stderr.write('train: error: --workers must be 0 or more, not %d\n' % args.workers)
         return 1
-    if min(args.batch_size, args.threads) < 1 or any(v is not None and v <= 0 for v in given):
-        sys.stderr.write('train: error: --steps, --batch-size, --threads, --width and --lr '
-                         'must be positive\n')
+    if (min(args.batch_size, args.threads, args.calibration_pairs) < 1 or
+            any(v is not None and v <= 0 for v in given)):
+        sys.stderr.write('train: error: --steps, --batch-size, --threads, --calibration-pairs, '
+                         '--width and --lr must be positive\n')
         return 1
     if args.init is not None and (args.calibrate or args.baselines is not None or
                                   args.width is not None or args.beam_outside is not None):
@@ -921,10 +940,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         ranks, device = start_ranks(args.device)
         generator = training_generator(own_images(args), args.own_share, scene)
+        calibration = (generator.base if args.calibrate_on == 'font' and
+                       isinstance(generator, MixedGenerator) else generator)
         if args.calibrate:
             if ranks.world_size > 1:
                 raise ValueError('--calibrate runs in one process, not under torchrun')
-            return calibrate(args, train_config, generator, views=args.views, rules=rules)
+            return calibrate(args, train_config, calibration, views=args.views, rules=rules)
         init, init_record = None, None
         if args.init is not None:
             network, init_record = initial_network(args.init, scene)
@@ -946,8 +967,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                     blend_networks(init, result['model'].state_dict(), share))
                 result['init'] = dict(init_record, blend=share)
             if ranks.main:
-                finish(result, config, train_config, scene, generator, out_dir,
-                       args.ship and args.baselines is None, args.views, rules)
+                finish(result, config, train_config, scene, calibration, out_dir,
+                       args.ship and args.baselines is None, args.views, rules,
+                       args.calibration_pairs)
     except (AssetError, ValueError, OSError, WeightsError) as error:
         sys.stderr.write('train: error%s: %s\n' % (
             ' (rank %d)' % ranks.rank if ranks.world_size > 1 else '', error))
