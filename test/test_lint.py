@@ -19,7 +19,7 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SOURCE_DIRS = ['pointing_teach', 'test', 'launch']
+SOURCE_DIRS = ['pointing_teach', 'test', 'launch', 'docs']
 HEADER = (ROOT / 'pointing_teach' / '__init__.py').read_text().splitlines()[:13]
 
 
