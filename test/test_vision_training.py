@@ -241,9 +241,11 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
     assert error.startswith('evaluate: error:') and error.count('\n') == 1
     assert evaluate.main(['--weights', str(tmp_path / 'missing.pt'), '--objects', 'x']) == 1
     capsys.readouterr()
-    assert train_cli.main(['--out', str(tmp_path / 'run'), '--width', '0']) == 1
-    assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
-                                       '--width and --lr must be positive\n')
+    for flag in ('--width', '--calibration-pairs'):
+        assert train_cli.main(['--out', str(tmp_path / 'run'), flag, '0']) == 1
+        assert capsys.readouterr().err == ('train: error: --steps, --batch-size, --threads, '
+                                           '--calibration-pairs, --width and --lr must be '
+                                           'positive\n')
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--steps', '100',
                            '--finder-steps', '101']) == 1
     assert capsys.readouterr().err == (
