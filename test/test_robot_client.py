@@ -278,6 +278,18 @@ def test_pick_and_place_sucks_at_the_target_and_releases_at_the_drop(arm, emulat
     assert emulator.pose == pytest.approx(READY, abs=1e-3) and not emulator.suction_on
 
 
+def test_the_gripper_tool_closes_and_opens_the_gripper_not_the_suction_cup(emulator):
+    arm = Magician(emulator.port, tool='gripper', reply_timeout=REPLY_TIMEOUT, home_pose=READY)
+    arm.connect()
+    try:
+        arm.set_effector(True)
+        assert emulator.gripper_closed and not emulator.suction_on
+        arm.set_effector(False)
+        assert not emulator.gripper_closed
+    finally:
+        arm.close()
+
+
 def test_pick_with_an_unreachable_leg_is_refused_before_anything_moves(arm, emulator):
     before = _motions(emulator)
     with pytest.raises(WorkspaceError, match='going to the drop pose'):

@@ -260,12 +260,6 @@ class MagicianEmulator:
             return self._tool
 
     @property
-    def current_index(self) -> int:
-        """Index of the last executed queued command."""
-        with self._lock:
-            return self._current_index
-
-    @property
     def queue_length(self) -> int:
         """Queued commands not yet started."""
         with self._lock:

@@ -601,12 +601,6 @@ class SimWorld:
         """The object last pointed at (the one to teach), or None before any pointing."""
         return self._target
 
-    def target_position_mm(self) -> Tuple[float, float]:
-        """Return the target's centre in robot mm; LookupError before any pointing."""
-        if self._target is None:
-            raise LookupError('no object has been pointed at yet: call point_at() first')
-        return self.position_mm(self._target)
-
     @property
     def hand(self) -> Optional[HandState]:
         """The hand as drawn, or None when no hand is shown."""

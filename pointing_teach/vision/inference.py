@@ -152,9 +152,6 @@ class PointingModel:
         self.network_dim = self.views * self.rule.turns * int(net.feature_dim)
         self.patch_side = 2 * self.rule.patch_radius_px + 1
         self.feature_dim = self.network_dim + COLOUR_DIM + 3 * self.patch_side ** 2
-        self.input_scale = {'native_size': self.scene.image_size,
-                            'object_size_px': self.scene.object_size_px,
-                            'hand_size_px': self.scene.hand_size_px}
 
     def with_views(self, views: int) -> 'PointingModel':
         """Return this model combining ``views`` mirrored views, on the same network (no copy).
