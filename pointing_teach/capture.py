@@ -20,7 +20,7 @@ the end of a finite stream. ``open_source`` picks the kind from the source strin
 
 import os
 import time
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 import cv2
 import numpy as np
@@ -167,7 +167,7 @@ class SyntheticSource(FrameSource):
         return frame
 
 
-def quiet_capture(target) -> cv2.VideoCapture:
+def quiet_capture(target: Union[int, str]) -> cv2.VideoCapture:
     """Return ``cv2.VideoCapture(target)`` opened without OpenCV's warnings on failure.
 
     A missing device makes each backend log a warning per try (ten lines for 5 s of retries);

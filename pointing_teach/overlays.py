@@ -20,12 +20,15 @@ RGB copy of the image, so an overlay has the size of the image it explains.
 """
 
 import math
-from typing import Tuple
+from typing import Sequence, Tuple, TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from pointing_teach.vision.model import CELL_OFFSET, STRIDE
+
+if TYPE_CHECKING:  # only for the hints: the nodes that draw have torch loaded already
+    from pointing_teach.vision.inference import FindResult, TeachResult
 
 GREEN = (40, 220, 60)
 RED = (230, 40, 40)
@@ -68,7 +71,7 @@ def _caption(image: np.ndarray, text: str, colour) -> None:
     cv2.putText(image, text, (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
 
 
-def draw_teach_overlay(rgb: np.ndarray, result) -> np.ndarray:
+def draw_teach_overlay(rgb: np.ndarray, result: 'TeachResult') -> np.ndarray:
     """Draw a teach result on the exemplar: the beam, x_o*, the hand estimate, the object.
 
     Outside the selected beam (x_m below half its range) the image is darkened.
@@ -91,7 +94,7 @@ def draw_teach_overlay(rgb: np.ndarray, result) -> np.ndarray:
     return image
 
 
-def draw_find_overlay(rgb: np.ndarray, result, found: bool) -> np.ndarray:
+def draw_find_overlay(rgb: np.ndarray, result: 'FindResult', found: bool) -> np.ndarray:
     """Draw a find result on the search image: the response and the location found."""
     response = result.response - result.response.min()
     image = _heat(rgb, map_to_image(response, rgb.shape))
@@ -103,7 +106,7 @@ def draw_find_overlay(rgb: np.ndarray, result, found: bool) -> np.ndarray:
     return image
 
 
-def crop_around(rgb: np.ndarray, pixel, side: int) -> np.ndarray:
+def crop_around(rgb: np.ndarray, pixel: Sequence[float], side: int) -> np.ndarray:
     """Return the ``side`` x ``side`` crop centred on ``pixel``, clipped to the image."""
     height, width = rgb.shape[:2]
     half = side // 2

@@ -35,11 +35,16 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Optional
+from typing import Optional, TYPE_CHECKING
 
 import numpy as np
 
 from pointing_teach.benchmarks.timing import cpu_seconds
+
+if TYPE_CHECKING:  # both need ROS or the test extra, imported when the benchmark runs
+    from playwright.sync_api import Playwright
+
+    from pointing_teach.benchmarks.console_cell import ConsoleCell
 
 TARGETS_M = ((0.24, -0.05), (0.18, 0.12))  # table points the arm reaches, magician_base
 DESCRIPTION = 'operator console: frame rate and latency in two browsers, STOP latency, idle CPU'
@@ -64,7 +69,7 @@ def _percentiles(values) -> str:
         np.median(values), np.percentile(values, 95), values.max())
 
 
-def measure_frames(cell, playwright, seconds: float) -> None:
+def measure_frames(cell: 'ConsoleCell', playwright: 'Playwright', seconds: float) -> None:
     """Print frames shown per second and their latency in two browsers over ``seconds``."""
     from pointing_teach.benchmarks.console_cell import launch_chromium
     browsers = [launch_chromium(playwright) for _ in range(2)]
@@ -101,7 +106,7 @@ def _stopped_at(samples, clicked_s: float) -> Optional[float]:
     return changed[-1]
 
 
-def measure_stop(cell, playwright, stops: int) -> None:
+def measure_stop(cell: 'ConsoleCell', playwright: 'Playwright', stops: int) -> None:
     """Print the delay from a click on STOP to the emulated arm standing still."""
     from pointing_teach.benchmarks.console_cell import launch_chromium
     browser = launch_chromium(playwright)

@@ -21,7 +21,7 @@ What ``benchmark console`` and the browser tests share.
 import os
 import threading
 import time
-from typing import List, Optional
+from typing import List, Optional, Tuple, TYPE_CHECKING
 
 from geometry_msgs.msg import PointStamped
 import rclpy
@@ -35,6 +35,10 @@ from pointing_teach.nodes.console_node import stamp_seconds
 from pointing_teach.nodes.runtime import (InlineMultiThreadedExecutor, shutdown_executor,
                                           spin_until_shutdown)
 from pointing_teach.nodes.trigger_client import call_trigger
+from pointing_teach.robot.emulator import MagicianEmulator
+
+if TYPE_CHECKING:  # playwright comes with the test extra alone
+    from playwright.sync_api import Browser, Playwright
 
 CHROMIUM = '/usr/bin/chromium'
 CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
@@ -42,7 +46,7 @@ CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-back
 CALL_TIMEOUT_S = 60.0
 
 
-def launch_chromium(playwright):
+def launch_chromium(playwright: 'Playwright') -> 'Browser':
     """Start Debian's chromium headless with a fresh profile (Playwright cannot fetch its own)."""
     if not os.path.exists(CHROMIUM):
         raise RuntimeError('%s is missing: apt-get install chromium' % CHROMIUM)
@@ -82,14 +86,14 @@ class ConsoleCell:
         return self.nodes['console'].server.url
 
     @property
-    def emulator(self):
+    def emulator(self) -> MagicianEmulator:
         """The emulated Magician behind the dobot node."""
         return self.nodes['sim_cell'].emulator
 
     def _count_frame(self, msg: Image) -> None:
         self.camera_delays_ms.append((time.time() - stamp_seconds(msg)) * 1000.0)
 
-    def call(self, name: str, data: Optional[bool] = None):
+    def call(self, name: str, data: Optional[bool] = None) -> object:
         """Call a Trigger (or, with ``data``, SetBool) service of the cell; return the answer."""
         return call_trigger(self.client, name, data, CALL_TIMEOUT_S)[0]
 
@@ -105,7 +109,7 @@ class ConsoleCell:
             time.sleep(0.01)
         raise RuntimeError('the simulated camera stopped publishing')
 
-    def place_target(self, xy_m) -> None:
+    def place_target(self, xy_m: Tuple[float, float]) -> None:
         """Publish an ``object_position`` in magician_base, as the calibration node would."""
         msg = PointStamped()
         msg.header.frame_id = 'magician_base'

@@ -128,7 +128,7 @@ class _Camera:
         self._camera.publish(msg)
         return msg.header.stamp.sec, msg.header.stamp.nanosec
 
-    def find_object(self, rgb: np.ndarray, finder, period_s: float) -> str:
+    def find_object(self, rgb: np.ndarray, finder: subprocess.Popen, period_s: float) -> str:
         """Show ``rgb`` until find_object answers; return its message (RuntimeError if not)."""
         from std_srvs.srv import Trigger
 

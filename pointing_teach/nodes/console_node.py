@@ -97,7 +97,7 @@ def frame_jpeg(msg: Image, quality: int) -> bytes:
     return encode_jpeg(to_rgb(msg), 'rgb8', quality)
 
 
-def stamp_seconds(msg) -> float:
+def stamp_seconds(msg: Image) -> float:
     """Return the header stamp of ``msg`` in seconds."""
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
@@ -264,7 +264,7 @@ class ConsoleNode(GuardedNode):
                     'message': 'no /diagnostics from the calibration node: is it running?'}
         return {'calibrated': status.level == status.OK, 'message': status.message}
 
-    def act(self, action: str, argument: str):
+    def act(self, action: str, argument: str) -> Answer:
         """Run ``action`` through the graph's services; answer in one line."""
         if action not in SERVICES:
             return Answer(False, 'no action %r' % action)

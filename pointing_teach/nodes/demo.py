@@ -101,7 +101,7 @@ class Latest:
             self.msg, self.count = msg, self.count + 1
             self._condition.notify_all()
 
-    def after(self, count: int, timeout: float):
+    def after(self, count: int, timeout: float) -> Optional[object]:
         """Return the first message after the ``count``-th one, or None after ``timeout`` s."""
         with self._condition:
             self._condition.wait_for(lambda: self.count > count, timeout)
@@ -202,7 +202,7 @@ class Demo:
             node.destroy_node()
         self.apart.stop()
 
-    def call(self, name: str, data: Optional[bool] = None):
+    def call(self, name: str, data: Optional[bool] = None) -> Tuple[object, float]:
         """Call a Trigger (or, with ``data``, SetBool) service; return (response, seconds).
 
         Raises RuntimeError, naming it, when a node's own process has ended.

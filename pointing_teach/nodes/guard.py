@@ -24,9 +24,12 @@ logs it (throttled), and the node keeps serving. Every node of the package is a
 
 import functools
 import time
-from typing import Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
+from rclpy.guard_condition import GuardCondition
 from rclpy.node import Node
+from rclpy.service import Service
+from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
 Response = TypeVar('Response')
@@ -99,25 +102,29 @@ class GuardedNode(Node):
         hardware cuts that wait short here. By default there is nothing to cut short.
         """
 
-    def create_service(self, srv_type, srv_name: str, callback, **kwargs):
+    def create_service(self, srv_type: Any, srv_name: str, callback: Callable[..., Any],
+                       **kwargs: Any) -> Service:
         """Create a service whose callback answers any unforeseen error (:func:`guard_service`)."""
         name = self.resolve_service_name(srv_name)
         return super().create_service(srv_type, srv_name, guard_service(self, name, callback),
                                       **kwargs)
 
-    def create_timer(self, timer_period_sec: float, callback, *args, **kwargs) -> Timer:
+    def create_timer(self, timer_period_sec: float, callback: Callable[[], Any], *args: Any,
+                     **kwargs: Any) -> Timer:
         """Create a timer whose callback logs any unforeseen error (:func:`guard_callback`)."""
         what = 'the %s timer' % getattr(callback, '__name__', 'a').strip('_')
         return super().create_timer(timer_period_sec, guard_callback(self, what, callback),
                                     *args, **kwargs)
 
-    def create_subscription(self, msg_type, topic: str, callback, *args, **kwargs):
+    def create_subscription(self, msg_type: Any, topic: str, callback: Callable[..., Any],
+                            *args: Any, **kwargs: Any) -> Subscription:
         """Create a subscription whose callback logs any unforeseen error."""
         return super().create_subscription(
             msg_type, topic, guard_callback(self, 'handling a message on %s' % topic, callback),
             *args, **kwargs)
 
-    def create_guard_condition(self, callback, *args, **kwargs):
+    def create_guard_condition(self, callback: Callable[[], Any], *args: Any,
+                               **kwargs: Any) -> GuardCondition:
         """Create a guard condition whose callback logs any unforeseen error."""
         what = 'the %s callback' % getattr(callback, '__name__', 'a').strip('_')
         return super().create_guard_condition(guard_callback(self, what, callback),

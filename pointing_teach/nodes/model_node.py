@@ -21,7 +21,7 @@ publish are camera pixels. Without one they run on the raw frame, as the model w
 """
 
 import os
-from typing import Callable, Optional, Tuple, Union
+from typing import Callable, Optional, Sequence, Tuple, Union
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -230,7 +230,7 @@ class ModelNode(GuardedNode):
         return ImagePublisher(self, topic, 1)
 
     @staticmethod
-    def pixel_message(header: Header, pixel) -> PointStamped:
+    def pixel_message(header: Header, pixel: Sequence[float]) -> PointStamped:
         """Return a PointStamped of pixel (x, y) with ``header``."""
         msg = PointStamped(header=header)
         msg.point.x, msg.point.y = float(pixel[0]), float(pixel[1])

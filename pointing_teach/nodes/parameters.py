@@ -25,6 +25,7 @@ import textwrap
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
 
 ParameterTable = Dict[str, Tuple[Any, str, Dict[str, Any]]]
 
@@ -44,7 +45,7 @@ class NodeUsage(NamedTuple):
     parameters: ParameterTable
 
 
-def declare_parameters(node, table: ParameterTable,
+def declare_parameters(node: Node, table: ParameterTable,
                        defaults: Optional[Dict[str, Any]] = None) -> None:
     """Declare every parameter of ``table`` on ``node``; ``defaults`` replaces table defaults.
 
