@@ -156,7 +156,7 @@ def test_evaluate_reports_on_the_user_s_folders(tmp_path, capsys) -> None:
         own.objects, own.hands, own.backdrops) in out
 
 
-def test_thresholds_are_calibrated_on_the_pairs_named(tmp_path) -> None:
+def test_thresholds_are_calibrated_on_the_pairs_named(tmp_path, capsys) -> None:
     own = own_folders(tmp_path)
     source = str(tmp_path / 'source.pt')
     torch.manual_seed(0)
@@ -179,3 +179,13 @@ def test_thresholds_are_calibrated_on_the_pairs_named(tmp_path) -> None:
     assert on_mix.metrics['threshold_calibration'].startswith(
         'train split, own images mixed in, seed')
     assert on_mix.metrics['hand_presence']['pairs'] == 6
+    said = capsys.readouterr().err.splitlines()
+    weights = str(tmp_path / 'on_mix' / 'weights.pt')
+    assert said[-4] == ('calibrating the thresholds of 1 rule on 6 + 6 pairs (train split, own '
+                        'images mixed in)')
+    assert said[-3].startswith('train: wrote %s: presence threshold %.3f (' % (
+        weights, on_mix.threshold))
+    assert said[-2:] == ['  check it: evaluate --weights %s' % weights,
+                         '  it has no pointing tests yet: benchmark tables --weights %s '
+                         '--rounds 600 --seed 7 --choose-pointing-tests --write adds them'
+                         % weights]

@@ -767,25 +767,41 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
         'final': result['history'][-1] if result['history'] else {},
         **({'init': result['init']} if 'init' in result else {})})
     rule = rules[0]
+    summary = ''
     if model_config.head == 'pointing':
+        source = 'train split, own images mixed in' if isinstance(
+            generator, MixedGenerator) else 'train split'
+        sys.stderr.write('calibrating the thresholds of %d rule%s on %d + %d pairs (%s)\n'
+                         % (len(rules), '' if len(rules) == 1 else 's', pairs, pairs, source))
         # Calibrated on training objects and hands: the test split stays unseen.
-        thresholds = [calibrate_threshold(
-            presence_scores(model, generator, VALIDATION_SEED, pairs, True, views, each),
-            presence_scores(model, generator, VALIDATION_SEED, pairs, False, views, each))
-            for each in rules]
+        scores = [(presence_scores(model, generator, VALIDATION_SEED, pairs, True, views, each),
+                   presence_scores(model, generator, VALIDATION_SEED, pairs, False, views, each))
+                  for each in rules]
+        thresholds = [calibrate_threshold(present, absent) for present, absent in scores]
         threshold = thresholds[0]
         other_rules = [rule_record(views, each, value)
                        for each, value in zip(rules[1:], thresholds[1:])]
         metrics['threshold_calibration'] = '%s, seed %d, %d + %d pairs' % (
-            'train split, own images mixed in' if isinstance(generator, MixedGenerator)
-            else 'train split', VALIDATION_SEED, pairs, pairs)
+            source, VALIDATION_SEED, pairs, pairs)
         hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views, pairs)
+        present, absent = scores[0]
+        summary = (': presence threshold %.3f (%.1f %% of the present and %.1f %% of the absent '
+                   'calibration pairs judged right), hand threshold %.3g'
+                   % (threshold, 100.0 * np.mean(present >= threshold),
+                      100.0 * np.mean(absent < threshold), hand_threshold))
     else:
         views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
         save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold,
                      other_rules)
+    sys.stderr.write('train: wrote %s%s\n' % (' and '.join(targets), summary))
+    if model_config.head == 'pointing':
+        # The nodes refuse fewer bad teaches without them (docs/own_data.md, section 4).
+        sys.stderr.write('  check it: evaluate --weights %s\n  it has no pointing tests yet: '
+                         'benchmark tables --weights %s --rounds 600 --seed 7 '
+                         '--choose-pointing-tests --write adds them\n'
+                         % (targets[0], targets[-1]))
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold,
                        other_rules=other_rules), stream, indent=1)
