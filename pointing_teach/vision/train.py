@@ -795,6 +795,12 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
     for path in targets:
         save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold,
                      other_rules)
+    with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
+        json.dump(dict(metrics, history=result['history'], threshold=threshold,
+                       other_rules=other_rules), stream, indent=1)
+    if result['history']:
+        plot_curves(result['history'], os.path.join(out_dir, 'curves.png'),
+                    phase_boundaries(train_config, scene))
     sys.stderr.write('train: wrote %s%s\n' % (' and '.join(targets), summary))
     if model_config.head == 'pointing':
         # The nodes refuse fewer bad teaches without them (docs/own_data.md, section 4).
@@ -802,12 +808,6 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
                          'benchmark tables --weights %s --rounds 600 --seed 7 '
                          '--choose-pointing-tests --write adds them\n'
                          % (targets[0], targets[-1]))
-    with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
-        json.dump(dict(metrics, history=result['history'], threshold=threshold,
-                       other_rules=other_rules), stream, indent=1)
-    if result['history']:
-        plot_curves(result['history'], os.path.join(out_dir, 'curves.png'),
-                    phase_boundaries(train_config, scene))
 
 
 def calibrate(args: argparse.Namespace, train_config: TrainConfig,
