@@ -27,6 +27,7 @@ from pointing_teach.vision import evaluate
 from pointing_teach.vision.conditions import (blurred, CameraChanges, conditions, contrasted,
                                               everything_at_once, jpeg_compressed, noisy, relit,
                                               rescaled, scene_change, TrainingChanges, turned)
+from pointing_teach.vision.data import CHECK_SEED, font_generator, TEST_SEED
 from pointing_teach.vision.model import build_model, ModelConfig
 from pointing_teach.vision.scenes import SceneChange, SceneConfig
 from pointing_teach.vision.weights_io import save_weights
@@ -255,3 +256,35 @@ def test_evaluate_robustness_writes_every_condition(tmp_path, capsys) -> None:
 def test_evaluate_refuses_no_samples_in_one_line(capsys):
     assert evaluate.main(['--samples', '0']) == 2
     assert capsys.readouterr().err == 'evaluate: error: --samples must be at least 1, not 0\n'
+
+
+def test_evaluate_measures_chosen_conditions_on_training_pairs(tmp_path, capsys) -> None:
+    weights = str(tmp_path / 'tiny.pt')
+    torch.manual_seed(0)
+    save_weights(weights, build_model(ModelConfig(width=0.0625, min_channels=4)).eval(),
+                 SceneConfig(), 0.5, {}, views=1)
+    out = tmp_path / 'train.json'
+    assert evaluate.main(['--weights', weights, '--robustness', '--split', 'train',
+                          '--conditions', 'turned_90', 'unchanged', '--samples', '2',
+                          '--json', str(out)]) == 0
+    results = json.loads(out.read_text())
+    assert list(results['robustness']) == ['unchanged', 'turned_90']  # the table's order
+    assert (results['split'], results['seed']) == ('train', CHECK_SEED)
+    assert results['test_set'] == 'training-split objects and hands, seed %d' % CHECK_SEED
+    printed = capsys.readouterr().out
+    assert 'changed, training-split objects and hands, seed %d' % CHECK_SEED in printed
+    assert 'turned 90 deg' in printed and 'turned 45 deg' not in printed
+    train = font_generator('train', SceneConfig()).pair(CHECK_SEED, 0)
+    test = font_generator('test', SceneConfig()).pair(TEST_SEED, 0)
+    assert not np.array_equal(train.exemplar, test.exemplar)
+
+
+@pytest.mark.parametrize('flags, said', [
+    (['--conditions', 'unchanged'], '--conditions picks rows of the robustness table; add '
+                                    '--robustness'),
+    (['--robustness', '--conditions', 'turned_91'], 'no robustness condition turned_91; the '
+                                                    'conditions are unchanged, turned_15,')])
+def test_evaluate_refuses_conditions_it_cannot_measure_in_one_line(flags, said, capsys):
+    assert evaluate.main(flags + ['--samples', '1']) in (1, 2)
+    error = capsys.readouterr().err
+    assert error.startswith('evaluate: error: ' + said) and error.count('\n') == 1

@@ -31,6 +31,9 @@ from pointing_teach.vision.scenes import (Recolouring, SceneChange, SceneConfig,
 TEST_SEED = 903
 TEST_SAMPLES = 1000
 VALIDATION_SEED = 77
+# Training-split pairs that neither training (its seed, 1 unless --seed says) nor the threshold
+# calibration (VALIDATION_SEED) draws: rules are chosen on them, so the test set stays unseen.
+CHECK_SEED = 8100
 # Which generator of a MixedGenerator draws a pair comes from stream [seed, index, MIX_STREAM],
 # apart from the pair's own streams (scenes.CHANGE_STREAM is 1).
 MIX_STREAM = 2

@@ -17,7 +17,10 @@
 The test sets hold 1000 scene pairs drawn (seed 903) from held-out objects AND held-out hands;
 the same 1000 exemplars with search scenes lacking the target measure "the object is not here".
 Accuracy: IoU >= 0.5 between the true box and a same-size box centred on the prediction.
-``--robustness`` measures the same pairs under each condition of :mod:`.conditions` instead.
+``--robustness`` measures the same pairs under each condition of :mod:`.conditions` instead
+(``--conditions`` some of them). ``--split train`` measures all of it on training-split pairs
+that training and the threshold calibration never draw (seed ``CHECK_SEED``): a rule chosen
+there leaves the test set unseen, which a rule chosen on the test set would not.
 """
 
 import argparse
@@ -31,10 +34,10 @@ import torch
 from pointing_teach import json_report
 from pointing_teach.vision.assets import AssetError
 from pointing_teach.vision.beams import circular_mean_deg
-from pointing_teach.vision.conditions import conditions
-from pointing_teach.vision.data import (add_own_image_arguments, collate, font_generator,
-                                        own_generator, own_images, TEST_SAMPLES, TEST_SEED,
-                                        test_pairs)
+from pointing_teach.vision.conditions import Condition, conditions
+from pointing_teach.vision.data import (add_own_image_arguments, CHECK_SEED, collate,
+                                        font_generator, own_generator, own_images, TEST_SAMPLES,
+                                        TEST_SEED, test_pairs)
 from pointing_teach.vision.devices import DEFAULT_DEVICE, DEVICE_CHOICES, model_device
 from pointing_teach.vision.figures import sample_figure, write_png
 from pointing_teach.vision.metrics import hits
@@ -51,6 +54,8 @@ BASELINE_RUNS = {'fc': ('localization', 'fc'), 'conv': ('localization', 'conv'),
 FIGURE_SAMPLES = 3
 # The robustness figure shows the first test pair of each of these conditions.
 FIGURE_CONDITIONS = ('turned_90', 'scaled_0.6', 'everything')
+# What each --split measures on: the font's (or the user's folders') split and the pairs' seed.
+SPLITS = {'test': ('test', TEST_SEED), 'train': ('train', CHECK_SEED)}
 
 
 def predict(net: torch.nn.Module, pairs: Sequence[ScenePair], views: int = 1,
@@ -130,19 +135,32 @@ def score(net: torch.nn.Module, info: Dict[str, Any], present: Sequence[ScenePai
     return result
 
 
+def chosen_conditions(names: Optional[Sequence[str]]) -> List[Condition]:
+    """Return the conditions named (None: all), in the table's order; ValueError for others."""
+    every = list(conditions())
+    if names is None:
+        return every
+    unknown = sorted(set(names) - {c.name for c in every})
+    if unknown:
+        raise ValueError('no robustness condition %s; the conditions are %s'
+                         % (', '.join(unknown), ', '.join(c.name for c in every)))
+    return [c for c in every if c.name in names]
+
+
 def robustness(net: torch.nn.Module, info: Dict[str, Any], generator: SceneGenerator,
-               samples: int) -> Dict[str, Dict[str, Any]]:
-    """Return one entry per robustness condition: its label and figures (%).
+               samples: int, seed: int = TEST_SEED,
+               chosen: Optional[Sequence[Condition]] = None) -> Dict[str, Dict[str, Any]]:
+    """Return one entry per robustness condition (``chosen``, None: all): label and figures (%).
 
     ``localized`` (teach on the exemplar), ``located`` (find), ``found`` (located and judged
     present) and, for the conditions that ask for it, ``absent_rejected`` on the absent
-    scenes under the same change; pairs 0..samples-1 of the test seed.
+    scenes under the same change; pairs 0..samples-1 of ``seed``.
     """
     results = {}
-    for condition in conditions():
+    for condition in conditions() if chosen is None else chosen:
         scenes = condition.generator(generator)
-        present = [scenes.pair(TEST_SEED, i, True, condition.change) for i in range(samples)]
-        absent = [scenes.pair(TEST_SEED, i, False, condition.change) for i in range(samples)
+        present = [scenes.pair(seed, i, True, condition.change) for i in range(samples)]
+        absent = [scenes.pair(seed, i, False, condition.change) for i in range(samples)
                   ] if condition.absent else []
         figures = score(net, info, present, absent)
         results[condition.name] = {'label': condition.label,
@@ -154,9 +172,9 @@ def robustness(net: torch.nn.Module, info: Dict[str, Any], generator: SceneGener
     return results
 
 
-def robustness_table(rows: Dict[str, Dict[str, Any]]) -> str:
-    """Return the robustness results as a text table."""
-    lines = ['Robustness: the search target (or image) changed, held-out objects and hands',
+def robustness_table(rows: Dict[str, Dict[str, Any]], pairs: str) -> str:
+    """Return the robustness results on ``pairs`` (what they show, in words) as a text table."""
+    lines = ['Robustness: the search target (or image) changed, %s' % pairs,
              '  %-62s %9s %8s %8s %8s' % ('condition', 'localized', 'located', 'found',
                                           'absent')]
     for row in rows.values():
@@ -208,41 +226,60 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--robustness', action='store_true',
                         help='measure the pairs under turns, sizes, light, blur and camera '
                              'changes (--samples per condition) instead of Tables I and II')
+    parser.add_argument('--conditions', nargs='+', metavar='NAME',
+                        help='with --robustness, only these conditions (their JSON names: '
+                             'turned_90, scaled_0.6, blur_1.5, everything, ...; default all)')
+    parser.add_argument('--split', choices=sorted(SPLITS), default='test',
+                        help="the pairs: 'test', the held-out objects and hands (seed %d), or "
+                             "'train', training-split pairs that training and the threshold "
+                             'calibration never draw (seed %d), to choose rules on without '
+                             'looking at the test set (default %%(default)s)'
+                             % (TEST_SEED, CHECK_SEED))
     return parser.parse_args(argv)
 
 
-def test_generator(args: argparse.Namespace, scene: SceneConfig) -> SceneGenerator:
-    """Return the held-out font generator, or one over the user's folders (font for the rest)."""
+def pairs_generator(args: argparse.Namespace, scene: SceneConfig) -> SceneGenerator:
+    """Return the font's generator of ``--split``, or one over the user's folders."""
+    own, split = own_images(args), SPLITS[args.split][0]
+    return own_generator(own, split, scene) if own.given else font_generator(split, scene)
+
+
+def pairs_shown(args: argparse.Namespace) -> str:
+    """Return what the pairs of ``--split`` show, in words."""
     own = own_images(args)
-    return own_generator(own, 'test', scene) if own.given else font_generator('test', scene)
+    if own.given:
+        return 'user folders: %s, seed %d' % (own.describe(), SPLITS[args.split][1])
+    return 'held-out objects and hands' if args.split == 'test' else \
+        'training-split objects and hands, seed %d' % CHECK_SEED
 
 
 def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[str, Any]:
     """Return what the results were measured with, for the JSON."""
-    return {'samples': samples, 'seed': TEST_SEED, 'weights_sha256': info['sha256'],
+    return {'samples': samples, 'seed': SPLITS[args.split][1], 'split': args.split,
+            'weights_sha256': info['sha256'],
             'views': info['views'], 'colour_weight': info['colour_weight'],
             'patch_weight': info['patch_weight'], 'turns': info['turns'],
             'turn_prior': info['turn_prior'], 'precision': info['precision'],
-            'device': info['device'],
-            'test_set': 'held-out objects and hands' if not own_images(args).given
-            else 'user folders: %s' % own_images(args).describe()}
+            'device': info['device'], 'test_set': pairs_shown(args)}
 
 
 def run(args: argparse.Namespace) -> Dict[str, object]:
     """Evaluate the weights and the baselines; return the JSON-able results."""
+    chosen = chosen_conditions(args.conditions)
     net, info = load_weights(args.weights, precision=args.precision, device=args.device,
                              turns=args.turns)
-    generator = test_generator(args, scene_from_dict(info['scene']))
+    generator = pairs_generator(args, scene_from_dict(info['scene']))
+    seed = SPLITS[args.split][1]
     if args.robustness:
         if args.figure:
-            chosen = [c for c in conditions() if c.name in FIGURE_CONDITIONS]
+            shown = [c for c in conditions() if c.name in FIGURE_CONDITIONS]
             write_png(args.figure, sample_figure(
-                net, [c.generator(generator).pair(TEST_SEED, 0, True, c.change) for c in chosen],
+                net, [c.generator(generator).pair(seed, 0, True, c.change) for c in shown],
                 info['views'], finder_rule(info)))
-        return {'robustness': robustness(net, info, generator, args.samples),
+        return {'robustness': robustness(net, info, generator, args.samples, seed, chosen),
                 'threshold': info['threshold'], **about(args, info, args.samples)}
-    present = test_pairs(generator, True, args.samples)
-    absent = test_pairs(generator, False, args.samples)
+    present = test_pairs(generator, True, args.samples, seed)
+    absent = test_pairs(generator, False, args.samples, seed)
     mine = score(net, info, present, absent)
     results = {'localization': {'proposed': mine['localization'], 'fc': None, 'conv': None},
                'siamese': {'with_modulation': mine['siamese'], 'without_modulation': None},
@@ -272,6 +309,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args.samples < 1:
         sys.stderr.write('evaluate: error: --samples must be at least 1, not %d\n' % args.samples)
         return 2
+    if args.conditions and not args.robustness:
+        sys.stderr.write('evaluate: error: --conditions picks rows of the robustness table; '
+                         'add --robustness\n')
+        return 2
     torch.set_num_threads(min(2, torch.get_num_threads()))
     try:
         if args.json:
@@ -282,7 +323,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     saved = not args.json or json_report.save(args.json, results, 'evaluate')
     if args.robustness:
-        print(robustness_table(results['robustness']))
+        print(robustness_table(results['robustness'], results['test_set']))
         print('%d pairs per condition (%s), threshold %.3f, %s backbone on %s, weights sha256 %s'
               % (results['samples'], results['test_set'], results['threshold'],
                  results['precision'], results['device'], results['weights_sha256']))
@@ -300,11 +341,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('Hand (diagnostic, not trained on): p_h on the hand %.2f%%, pointing direction '
               'within 15 deg %.2f%%' % (results['hand']['hand_located'],
                                         results['hand']['direction_within_15deg']))
-    print('%d test pairs (%s), %d views, colour weight %g, pixel weight %g, %s backbone on %s, '
-          'weights sha256 %s' % (results['samples'], results['test_set'], results['views'],
-                                 results['colour_weight'], results['patch_weight'],
-                                 results['precision'], results['device'],
-                                 results['weights_sha256']))
+    print('%d %s pairs (%s), %d views, colour weight %g, pixel weight %g, %s backbone on %s, '
+          'weights sha256 %s' % (results['samples'], results['split'], results['test_set'],
+                                 results['views'], results['colour_weight'],
+                                 results['patch_weight'], results['precision'],
+                                 results['device'], results['weights_sha256']))
     return 0 if saved else 1
 
 
