@@ -542,6 +542,9 @@ def test_with_a_calibration_teach_and_track_run_on_the_table_view(
     assert image_to_array(cell.received['finder/attention'][-1]).shape[:2] == (
         scene.view.size[1], scene.view.size[0])
     cell.received['finder/attention'].clear()
+    # A live camera keeps publishing: without the frame again, a find slowed by a loaded
+    # machine leaves the track's latest image older than its staleness limit, and it pauses.
+    cell.show(scene.frame(0), stamp=stamp_of(0))
     cell.finder.set_parameters([Parameter('track', value=True)])
     assert cell.spin_until(lambda: cell.received['finder/attention'], timeout=5.0)
     assert image_to_array(cell.received['finder/attention'][0]).shape[:2] == (158, 158)
