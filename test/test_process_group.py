@@ -95,12 +95,23 @@ def test_a_command_that_cannot_start_is_named():
             children.start('finder', ['/nonexistent/finder'])
 
 
+def stop_when(condition, timeout_s: float, stop) -> None:
+    """Call ``stop`` once ``condition()`` holds, or after ``timeout_s`` in any case."""
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    stop()
+
+
 def test_a_respawning_child_that_fails_after_running_a_while_is_started_again():
     lines = []
     with ProcessGroup(stop_timeout_s=3.0, report=lines.append, respawn_after_s=0.3) as children:
         crashing = children.start('finder', python('import sys, time; time.sleep(0.5); '
                                                    'sys.exit(1)'), respawn=True)
-        threading.Timer(2.5, children.request_stop).start()
+        # Stop once it was started again twice (or after 30 s): a loaded machine starts
+        # Python slowly, so a fixed time would see fewer respawns.
+        threading.Thread(target=stop_when, args=(lambda: crashing.respawns >= 2, 30.0,
+                                                 children.request_stop), daemon=True).start()
         assert children.supervise() == 0
     assert crashing.respawns >= 2
     assert any(re.match(r'finder ended \(status 1\) after \d+ s: started again \(pid \d+\)$',
