@@ -261,6 +261,9 @@ def test_command_line_errors_are_one_line(tmp_path, capsys) -> None:
         '--init\n')
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--init', '--blend', '0']) == 1
     assert capsys.readouterr().err == 'train: error: --blend must be in (0, 1], not 0\n'
+    assert train_cli.main(['--out', str(tmp_path / 'run'), '--sizes', '2']) == 1
+    assert capsys.readouterr().err == ('train: error: --sizes must be an odd integer >= 1 (1 is '
+                                       'one of the sizes), not 2\n')
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--changed-share', '2']) == 1
     assert capsys.readouterr().err == 'train: error: --changed-share must be in [0, 1], not 2\n'
     assert train_cli.main(['--out', str(tmp_path / 'run'), '--camera-share', '-1']) == 1
@@ -333,6 +336,16 @@ def test_image_saliency_scores_a_sprite_above_the_backdrop() -> None:
     assert weights[0, 10, 20] > 4 * weights[0, 25, 5]
     assert image_saliency(image, (30, 30), power=4.0)[0, 10, 20] == pytest.approx(
         float(weights[0, 10, 20]) ** 4, rel=1e-4)
+
+
+def test_sizes_make_the_first_rule_bank_turns_and_sizes_beside_the_other_turns() -> None:
+    args = train_cli.parse_args(['--turns', '12', '--sizes', '3'])
+    first, other = train_cli.finder_rules(args, SceneConfig())
+    assert (first.turns, first.sizes, first.turn_prior, first.size_prior) == (
+        12, 3, train_cli.BANK_TURN_PRIOR, train_cli.BANK_SIZE_PRIOR)
+    assert (other.turns, other.sizes, other.size_prior) == (12, 1, 0.0)
+    plain = train_cli.finder_rules(train_cli.parse_args(['--size-prior', '0.3']), SceneConfig())
+    assert [(r.sizes, r.size_prior) for r in plain] == [(1, 0.0), (1, 0.0)]
 
 
 @pytest.mark.skipif(not os.path.isfile(FONT_PATH),

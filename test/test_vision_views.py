@@ -24,9 +24,9 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, feature_size,
                                          STRIDE)
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.patches import (object_patches, patch_correlation,
-                                           RADIUS_PX as PATCH_RADIUS_PX)
+                                           RADIUS_PX as PATCH_RADIUS_PX, turned_squares)
 from pointing_teach.vision.views import (candidate_peaks, check_views, find_views, FinderRule,
-                                         mirrored, MIRRORS, symmetric_crop,
+                                         mirrored, MIRRORS, SIZE_RANGE, symmetric_crop,
                                          taught_pixels_correlation, teach_views, TURN_CROP_PX,
                                          turned_features, TURNED_PATCH_RADIUS_PX, unmirrored)
 from pointing_teach.vision.weights_io import save_weights
@@ -144,7 +144,7 @@ def test_the_turn_table_reuses_the_turns_the_views_show() -> None:
     images = torch.rand(2, 3, 158, 158)
     with torch.inference_mode():
         views = teach_views(net, images, 2)['feature'].view(2, 2, -1)
-        table = teach_views(net, images, 2, turns=4)['feature'].view(2, 2, 4, -1)
+        table = teach_views(net, images, 2, FinderRule(turns=4))['feature'].view(2, 2, 4, -1)
     # Row (view v, turn k) is the object turned by 90 k + 180 v degrees.
     assert torch.equal(table[:, 0, 0], views[:, 0]) and torch.equal(table[:, 1, 0], views[:, 1])
     assert torch.equal(table[:, 0, 2], views[:, 1]) and torch.equal(table[:, 1, 2], views[:, 0])
@@ -152,7 +152,70 @@ def test_the_turn_table_reuses_the_turns_the_views_show() -> None:
                                                                        table[:, 1, 1])
     assert not torch.allclose(table[:, 0, 1], table[:, 0, 0])
     with pytest.raises(ValueError, match='1 or 2 views'):
-        teach_views(net, images, 4, turns=4)
+        teach_views(net, images, 4, FinderRule(turns=4))
+
+
+def test_a_bank_of_sizes_is_one_first_then_ascending_and_odd() -> None:
+    rule = FinderRule(turns=4, sizes=3, size_prior=0.05)
+    assert rule.size_ratios().tolist() == pytest.approx([1.0, 1.0 / SIZE_RANGE, SIZE_RANGE])
+    degrees, ratios = rule.bank()
+    assert degrees.tolist() == [0.0, 90.0, 180.0, 270.0] * 3
+    assert ratios.tolist() == pytest.approx([1.0] * 4 + [1.0 / SIZE_RANGE] * 4 +
+                                            [SIZE_RANGE] * 4)
+    prior = rule.bank_prior()
+    assert prior[0] == 0.0 and prior[4] == pytest.approx(0.05) and prior[10] == pytest.approx(
+        0.05 + rule.turn_prior)
+    assert rule.bank_rows == 12 and rule.banked and not FinderRule().banked
+    assert rule.describe_bank() == '4 turns x 3 sizes'
+    assert FinderRule(sizes=5).size_ratios()[1:].tolist() == pytest.approx(
+        [SIZE_RANGE ** -1, SIZE_RANGE ** -0.5, SIZE_RANGE ** 0.5, SIZE_RANGE])
+    for value in (0, 2, 3.0):
+        with pytest.raises(ValueError, match='sizes must be an odd integer'):
+            FinderRule(sizes=value)
+
+
+def test_a_magnified_square_samples_the_image_closer_together() -> None:
+    ramp = (torch.arange(158, dtype=torch.float32) + 0.5) / 158.0  # pixel centres' x / width
+    image = ramp.expand(1, 3, 158, 158).contiguous()
+    centre = torch.tensor([[[79.0, 79.0]]])
+    for scale in (0.625, 1.0, 1.6):
+        square = turned_squares(image, centre, torch.zeros(1, 1), 21, torch.tensor([[scale]]))
+        columns = 79.0 + (torch.arange(21) + 0.5 - 10.5) / scale
+        assert torch.allclose(square[0, 0, 0, 10], columns / 158.0, atol=1e-5)
+
+
+def test_the_bank_keeps_the_turn_table_at_size_one_and_magnifies_the_rest() -> None:
+    torch.manual_seed(4)
+    net = build_model(TINY).eval()
+    images = torch.rand(2, 3, 158, 158)
+    with torch.inference_mode():
+        turns = teach_views(net, images, 2, FinderRule(turns=4))
+        bank = teach_views(net, images, 2, FinderRule(turns=4, sizes=3))
+        table = bank['feature'].view(2, 2, 12, -1)
+        large = turned_features(net, images, bank['peak_xy'], bank['attention'],
+                                torch.tensor([90.0]), SIZE_RANGE)
+    assert torch.equal(table[:, :, :4], turns['feature'].view(2, 2, 4, -1))
+    assert torch.allclose(table[:, 0, 9], large[:, 0], atol=1e-5)  # size 1.6, turn 90
+    assert torch.allclose(table[:, 1, 11], large[:, 0], atol=1e-5)  # view 1 at 270 + 180
+    assert not torch.allclose(table[:, 0, 5], table[:, 0, 1])
+    assert bank['patch'].shape[-1] == 2 * TURNED_PATCH_RADIUS_PX + 1
+
+
+def test_a_model_with_sizes_teaches_and_finds_through_its_weights_file(tmp_path) -> None:
+    torch.manual_seed(0)
+    net = build_model(TINY).eval()
+    path = str(tmp_path / 'sizes.pt')
+    rule = FinderRule(colour_weight=0.6, patch_weight=1.0, max_scale=1.36, turns=4, sizes=3,
+                      size_prior=0.05, turn_prior=0.08)
+    save_weights(path, net, SceneConfig(), 0.5, {}, views=2, rule=rule)
+    model = PointingModel.load(path)
+    assert model.rule == rule
+    side = 2 * TURNED_PATCH_RADIUS_PX + 1
+    assert model.feature_dim == 2 * 12 * net.feature_dim + COLOUR_BINS ** 3 + 3 * side ** 2
+    frame = np.random.default_rng(0).integers(0, 256, (158, 158, 3), dtype=np.uint8)
+    taught = model.teach(frame)
+    assert taught.feature.shape == (model.feature_dim,)
+    assert 0.0 <= model.find(frame[::-1].copy(), taught.feature).confidence <= 1.0
 
 
 def test_a_turned_feature_is_the_networks_feature_of_the_turned_crop() -> None:

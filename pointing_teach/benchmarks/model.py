@@ -90,9 +90,9 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark model: error: %s\n' % error)
         return 1
-    print('vision model %s (width %g, D=%d, %d views, %d turns, %s) on %s, %s, %d runs'
+    print('vision model %s (width %g, D=%d, %d views, %s, %s) on %s, %s, %d runs'
           % (model.weights_sha256[:12], model.config.width, model.net.feature_dim,
-             model.views, model.rule.turns, model.precision, describe(model.device),
+             model.views, model.rule.describe_bank(), model.precision, describe(model.device),
              cpu_model(), args.runs))
     print('%-9s %-6s %9s %9s' % ('size', 'call', 'median ms', 'p95 ms'))
     print('\n'.join(rows))

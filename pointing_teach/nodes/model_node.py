@@ -123,10 +123,9 @@ class ModelNode(GuardedNode):
                                        turns=turns)
         except (WeightsError, ValueError) as error:
             raise StartupError(str(error)) from None
-        self.get_logger().info('model %s, %s backbone on %s, objects taught at %d turn%s'
+        self.get_logger().info('model %s, %s backbone on %s, objects taught at %s'
                                % (model.weights_sha256[:12], model.precision,
-                                  describe(model.device), model.rule.turns,
-                                  '' if model.rule.turns == 1 else 's'))
+                                  describe(model.device), model.rule.describe_bank()))
         return model
 
     @property

@@ -259,7 +259,8 @@ def about(args: argparse.Namespace, info: Dict[str, Any], samples: int) -> Dict[
             'weights_sha256': info['sha256'],
             'views': info['views'], 'colour_weight': info['colour_weight'],
             'patch_weight': info['patch_weight'], 'turns': info['turns'],
-            'turn_prior': info['turn_prior'], 'precision': info['precision'],
+            'turn_prior': info['turn_prior'], 'sizes': info['sizes'],
+            'size_prior': info['size_prior'], 'precision': info['precision'],
             'device': info['device'], 'test_set': pairs_shown(args)}
 
 

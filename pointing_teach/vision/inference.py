@@ -74,7 +74,8 @@ class TeachResult:
     hand_distance: float
     hand_score: float
     hand_seen: bool
-    # (views * turns * D + 64 + 3 S^2,) float32: f of each view and turn, colours, pixels
+    # (views * turns * sizes * D + 64 + 3 S^2,) float32: f of each view and bank row,
+    # colours, pixels
     feature: np.ndarray
     hand_pixel: Tuple[float, float]
     hand_angle_deg: float
@@ -149,7 +150,7 @@ class PointingModel:
         self.device = model_device(net)
         self.metrics = info.get('metrics', {})
         self.weights_sha256 = str(info['sha256'])
-        self.network_dim = self.views * self.rule.turns * int(net.feature_dim)
+        self.network_dim = self.views * self.rule.bank_rows * int(net.feature_dim)
         self.patch_side = 2 * self.rule.patch_radius_px + 1
         self.feature_dim = self.network_dim + COLOUR_DIM + 3 * self.patch_side ** 2
 
@@ -161,7 +162,7 @@ class PointingModel:
         """
         fewer = copy.copy(self)
         fewer.views = check_views(views)
-        fewer.network_dim = fewer.views * self.rule.turns * int(self.net.feature_dim)
+        fewer.network_dim = fewer.views * self.rule.bank_rows * int(self.net.feature_dim)
         fewer.feature_dim = self.feature_dim - self.network_dim + fewer.network_dim
         return fewer
 
@@ -172,7 +173,7 @@ class PointingModel:
         itself: the first views are kept, the colours and the pixels follow unchanged.
         """
         feature = np.asarray(feature, dtype=np.float32)
-        kept = check_views(views) * self.rule.turns * int(self.net.feature_dim)
+        kept = check_views(views) * self.rule.bank_rows * int(self.net.feature_dim)
         return np.concatenate([feature[:kept], feature[self.network_dim:]])
 
     @classmethod
@@ -191,7 +192,7 @@ class PointingModel:
         check_image(image_rgb)
         with torch.inference_mode():
             out = teach_views(self.net, to_tensor([image_rgb]).to(self.device), self.views,
-                              self.rule.turns)
+                              self.rule)
             # Only what the answer holds comes back from the device (x_f stays there).
             out = {key: out[key][0].cpu() for key in (
                 'attention', 'peak_xy', 'hand_xy', 'hand_peak', 'feature', 'colour', 'patch',

@@ -34,6 +34,7 @@ centred on (col + 0.5, row + 0.5)); samples outside an image repeat its border.
 """
 
 import math
+from typing import Union
 
 import torch
 import torch.nn.functional as F
@@ -74,32 +75,36 @@ def sampled_squares(images: torch.Tensor, centres: torch.Tensor, half: int,
     return squares.view(batch, 3, count, side, side).transpose(1, 2)
 
 
-def turned_grid(centres: torch.Tensor, degrees: torch.Tensor, offsets: torch.Tensor
-                ) -> torch.Tensor:
+def turned_grid(centres: torch.Tensor, degrees: torch.Tensor, offsets: torch.Tensor,
+                scale: Union[float, torch.Tensor] = 1.0) -> torch.Tensor:
     """Return (B, N, S, S, 2): where a grid of ``offsets`` (S,) turned about centres lies.
 
     Point (row i, column j) of grid n of image b is the image point that an image turned by
-    ``degrees[b, n]`` (clockwise on screen) about ``centres[b, n]`` (B, N, 2) shows at
-    centre + (offsets[j], offsets[i]): centre + R(-degrees) (offsets[j], offsets[i]).
+    ``degrees[b, n]`` (clockwise on screen) about ``centres[b, n]`` (B, N, 2), and magnified
+    ``scale`` times (a number, or (B, N)), shows at centre + (offsets[j], offsets[i]):
+    centre + R(-degrees) (offsets[j], offsets[i]) / scale.
     """
     radians = torch.deg2rad(degrees.to(offsets.dtype))[..., None, None]  # (B, N, 1, 1)
-    cos, sin = radians.cos(), radians.sin()
+    shrink = 1.0 / torch.as_tensor(scale, dtype=offsets.dtype, device=offsets.device
+                                   ).expand(degrees.shape)[..., None, None]
+    cos, sin = radians.cos() * shrink, radians.sin() * shrink
     dx, dy = offsets[None, None, None, :], offsets[None, None, :, None]
     return torch.stack([centres[..., 0, None, None] + cos * dx + sin * dy,
                         centres[..., 1, None, None] - sin * dx + cos * dy], -1)
 
 
 def turned_squares(images: torch.Tensor, centres: torch.Tensor, degrees: torch.Tensor,
-                   side: int) -> torch.Tensor:
+                   side: int, scale: Union[float, torch.Tensor] = 1.0) -> torch.Tensor:
     """Return (B, N, 3, S, S), S = ``side``: images seen turned by ``degrees`` about centres.
 
     Square n of image b shows image b turned by ``degrees[b, n]`` (clockwise on screen) about
-    ``centres[b, n]`` (B, N, 2), which lies at the square's centre; sampled bilinearly.
+    ``centres[b, n]`` (B, N, 2), which lies at the square's centre, and magnified ``scale``
+    times (a number, or (B, N)); sampled bilinearly.
     """
     batch, count = centres.shape[:2]
     height, width = images.shape[-2:]
     offsets = torch.arange(side, dtype=images.dtype, device=images.device) + 0.5 - side / 2.0
-    points = turned_grid(centres, degrees, offsets)
+    points = turned_grid(centres, degrees, offsets, scale)
     grid = points * images.new_tensor([2.0 / width, 2.0 / height]) - 1.0
     squares = F.grid_sample(images, grid.view(batch, count * side, side, 2), mode='bilinear',
                             padding_mode='border', align_corners=False)

@@ -86,7 +86,7 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres,
 from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Progress,
                                            TensorBoardLog, TRAIN_TOOLS)
 from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
-from pointing_teach.vision.views import check_views, FinderRule, teach_then_find
+from pointing_teach.vision.views import check_views, FinderRule, SIZE_RANGE, teach_then_find
 from pointing_teach.vision.weights_io import (load_weights, rule_record, save_weights,
                                               scene_from_dict, SHIPPED, WeightsError)
 
@@ -108,6 +108,9 @@ SHIPPED_TURN_PRIOR = 0.0  # what a half turn costs against the object as taught
 # (the realistic world); its prior was placed on training-split pairs (docs/vision.md).
 SHIPPED_OTHER_TURNS = (12,)
 BANK_TURN_PRIOR = 0.08
+# With --sizes: what a size ratio of views.SIZE_RANGE costs, placed on training-split pairs
+# (docs/vision.md, "Tried on training pairs").
+BANK_SIZE_PRIOR = 0.05
 # ``train --init``: a fine-tune of a trained network, all of it with the finder phase's losses
 # and on the curriculum's final scenes (the network learned the earlier ones), at a lower
 # learning rate than either phase from scratch (docs/vision.md, "Fine-tuning").
@@ -698,6 +701,14 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help="what a half turn costs in the finder's similarity against the "
                              'object as taught (default %g for 1 turn, %g for more)'
                              % (SHIPPED_TURN_PRIOR, BANK_TURN_PRIOR))
+    parser.add_argument('--sizes', type=int, default=1,
+                        help='sizes the finder teaches each turn at (odd: 1, 3, ...; ratios up '
+                             'to %g either way), 1 for as shown only; the presence threshold is '
+                             'calibrated for them (default %%(default)s)' % SIZE_RANGE)
+    parser.add_argument('--size-prior', type=float, default=BANK_SIZE_PRIOR,
+                        help="with --sizes: what a size ratio of %g costs in the finder's "
+                             'similarity against the object as taught (default %%(default)s)'
+                             % SIZE_RANGE)
     parser.add_argument('--other-turns', type=int, nargs='*', default=list(SHIPPED_OTHER_TURNS),
                         metavar='TURNS',
                         help='also calibrate rules teaching at these numbers of turns (prior %g), '
@@ -739,16 +750,20 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
 
 
 def finder_rules(args: argparse.Namespace, scene: SceneConfig) -> List[FinderRule]:
-    """Return the rules the command line names: ``--turns``' first, then ``--other-turns``'.
+    """Return the rules the command line names: ``--turns``/``--sizes``', ``--other-turns``'.
 
+    The first teaches at ``--turns`` and ``--sizes``, each other one at its turns and one size.
     Raises ValueError (naming the field) for a rule that cannot be.
     """
     def prior(turns: int) -> float:
         return SHIPPED_TURN_PRIOR if turns == 1 else BANK_TURN_PRIOR
-    first = args.turn_prior if args.turn_prior is not None else prior(args.turns)
-    turns = [args.turns] + [t for t in dict.fromkeys(args.other_turns) if t != args.turns]
-    return [FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio, t,
-                       first if index == 0 else prior(t)) for index, t in enumerate(turns)]
+    first = FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio,
+                       args.turns, args.turn_prior if args.turn_prior is not None
+                       else prior(args.turns), args.sizes,
+                       args.size_prior if args.sizes > 1 else 0.0)
+    others = [t for t in dict.fromkeys(args.other_turns) if (t, 1) != (first.turns, first.sizes)]
+    return [first] + [FinderRule(args.colour_weight, args.patch_weight, scene.object_size_ratio,
+                                 t, prior(t)) for t in others]
 
 
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,

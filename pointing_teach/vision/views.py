@@ -45,6 +45,13 @@ object as taught by that margin, so that more chances for a distractor cost less
 pixels are turned by the winning turn before they are correlated. So teach costs
 about T small crops more, and find the same backbone pass.
 
+Sizes (beyond the paper; ``FinderRule.sizes``): with Z > 1 sizes, each turn is also taught at
+the size ratios of :meth:`FinderRule.size_ratios` (1, then ratios spaced evenly in log up to
+``SIZE_RANGE`` either way): the crop and the attention grid are magnified about the taught
+point, so the row shows the object as large as it will lie in the search image. Find keeps the
+best of the T x Z rows at every cell, less the turn prior and ``size_prior`` |ln ratio| /
+ln ``SIZE_RANGE``, and resamples the taught pixels by the winning row's turn and size.
+
 Images are cropped to a height and width of 2 mod 4 first: the two max-pools then drop no
 pixel, so a mirrored feature map lines up with the original cell for cell; the map size and
 the cell centres are those of the uncropped image.
@@ -76,6 +83,9 @@ CANDIDATE_SEPARATION = 3
 # The crop a turned exemplar is seen through: 7 x 7 cells, the centre one on the taught point,
 # whose 42 px receptive fields hold all of a 30 px object.
 TURN_CROP_PX = 66
+# The largest size ratio between teach and find that a bank of sizes spans, either way: the
+# robustness table's 0.6-1.6.
+SIZE_RANGE = 1.6
 # Taught pixels that are turned at find are kept over a larger square, so that the turned
 # square of RADIUS_PX still has pixels in its corners (14 sqrt(2) < 20).
 TURNED_PATCH_RADIUS_PX = 20
@@ -88,7 +98,9 @@ class FinderRule:
     ``colour_weight`` and ``patch_weight`` weigh the taught colours and pixels in (0: not at
     all); ``max_scale`` is the largest size ratio, either way, that the pixels are compared at;
     ``turns`` is the number of turns the object is taught at (1: as shown only) and
-    ``turn_prior`` what a half turn costs against the turn as taught (module docstring).
+    ``turn_prior`` what a half turn costs against the turn as taught; ``sizes`` the number of
+    sizes each turn is taught at (odd: 1 is one of them) and ``size_prior`` what a size ratio
+    of ``SIZE_RANGE`` costs (module docstring).
     """
 
     colour_weight: float = 0.0
@@ -96,9 +108,11 @@ class FinderRule:
     max_scale: float = 1.0
     turns: int = 1
     turn_prior: float = 0.0
+    sizes: int = 1
+    size_prior: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ('colour_weight', 'patch_weight', 'turn_prior'):
+        for name in ('colour_weight', 'patch_weight', 'turn_prior', 'size_prior'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError('%s must be a finite number >= 0, not %r' % (name, value))
@@ -106,16 +120,53 @@ class FinderRule:
             raise ValueError('max_scale must be a finite number >= 1, not %r' % self.max_scale)
         if not (isinstance(self.turns, int) and self.turns >= 1):
             raise ValueError('turns must be an integer >= 1, not %r' % (self.turns,))
+        if not (isinstance(self.sizes, int) and self.sizes >= 1 and self.sizes % 2):
+            raise ValueError('sizes must be an odd integer >= 1 (1 is one of the sizes), not %r'
+                             % (self.sizes,))
+
+    @property
+    def banked(self) -> bool:
+        """Whether teach keeps more than the object as shown: several turns or sizes."""
+        return self.turns > 1 or self.sizes > 1
+
+    @property
+    def bank_rows(self) -> int:
+        """The rows of the taught table per view: turns x sizes."""
+        return self.turns * self.sizes
+
+    def describe_bank(self) -> str:
+        """Return what teach keeps, in words: '1 turn', '12 turns', '12 turns x 3 sizes'."""
+        turns = '%d turn%s' % (self.turns, '' if self.turns == 1 else 's')
+        return turns if self.sizes == 1 else '%s x %d sizes' % (turns, self.sizes)
 
     @property
     def patch_radius_px(self) -> int:
-        """The radius of the taught pixels' square: larger where find turns it."""
-        return RADIUS_PX if self.turns == 1 else TURNED_PATCH_RADIUS_PX
+        """The radius of the taught pixels' square: larger where find turns or resizes it."""
+        return TURNED_PATCH_RADIUS_PX if self.banked else RADIUS_PX
 
     def turn_degrees(self, device: Optional[torch.device] = None) -> torch.Tensor:
         """Return the (turns,) angles the object is taught at, 0 first, on ``device``."""
         return torch.arange(self.turns, dtype=torch.float32, device=device) * (
             360.0 / self.turns)
+
+    def size_ratios(self, device: Optional[torch.device] = None) -> torch.Tensor:
+        """Return the (sizes,) size ratios the object is taught at, 1 first, then ascending."""
+        spaced = torch.linspace(-math.log(SIZE_RANGE), math.log(SIZE_RANGE), self.sizes,
+                                device=device).exp() if self.sizes > 1 else \
+            torch.ones(1, device=device)
+        middle = self.sizes // 2
+        return torch.cat([spaced[middle:middle + 1], spaced[:middle], spaced[middle + 1:]])
+
+    def bank(self, device: Optional[torch.device] = None) -> Tuple[torch.Tensor, torch.Tensor]:
+        """Return the angles and size ratios (turns * sizes,) of the table's rows, size-major."""
+        degrees, ratios = self.turn_degrees(device), self.size_ratios(device)
+        return degrees.repeat(self.sizes), ratios.repeat_interleave(self.turns)
+
+    def bank_prior(self, device: Optional[torch.device] = None) -> torch.Tensor:
+        """Return (turns * sizes,): what each row costs in similarity against the object shown."""
+        degrees, ratios = self.bank(device)
+        return self.turn_prior * (1.0 - torch.cos(torch.deg2rad(degrees))) / 2.0 + \
+            self.size_prior * ratios.log().abs() / math.log(SIZE_RANGE)
 
     @property
     def weighs_appearance(self) -> bool:
@@ -163,25 +214,27 @@ def unmirrored(maps: torch.Tensor, views: int) -> torch.Tensor:
 
 
 def turned_features(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
-                    attention: torch.Tensor, degrees: torch.Tensor) -> torch.Tensor:
+                    attention: torch.Tensor, degrees: torch.Tensor, scale: float = 1.0
+                    ) -> torch.Tensor:
     """Return (B, N, D): the object's feature with images (B, 3, H, W) turned by ``degrees``.
 
     Each turn (N,) about the taught points (B, 2) is seen through a ``TURN_CROP_PX`` crop
-    centred on the point, and its x_f is pooled under the attention (B, h, w) turned alike.
+    centred on the point, magnified ``scale`` times, and its x_f is pooled under the attention
+    (B, h, w) turned and magnified alike.
     """
     batch, count = points.shape[0], degrees.shape[0]
     centres = points[:, None].expand(-1, count, -1)
     angles = degrees[None].expand(batch, -1)
-    crops = turned_squares(images, centres, angles, TURN_CROP_PX)
+    crops = turned_squares(images, centres, angles, TURN_CROP_PX, scale)
     x_f = net.backbone(crops.flatten(0, 1))  # (B * N, D, c, c)
     cells = x_f.shape[-1]
     # Where each crop cell's centre lies in the image, then in the attention's cell grid.
     offsets = torch.arange(cells, dtype=images.dtype, device=images.device) * STRIDE + \
         CELL_OFFSET - TURN_CROP_PX / 2
-    cell_points = turned_grid(centres, angles, offsets)
+    cell_points = turned_grid(centres, angles, offsets, scale)
     height, width = attention.shape[-2:]
-    scale = images.new_tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
-    grid = (cell_points - CELL_OFFSET) / STRIDE * scale - 1.0
+    to_unit = images.new_tensor([2.0 / max(width - 1, 1), 2.0 / max(height - 1, 1)])
+    grid = (cell_points - CELL_OFFSET) / STRIDE * to_unit - 1.0
     weights = F.grid_sample(attention[:, None], grid.view(batch, count * cells, cells, 2),
                             mode='bilinear', padding_mode='zeros', align_corners=True)
     weights = weights.view(batch * count, cells, cells)
@@ -190,14 +243,14 @@ def turned_features(net: torch.nn.Module, images: torch.Tensor, points: torch.Te
 
 
 def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int,
-                turns: int = 1) -> Dict[str, torch.Tensor]:
+                rule: FinderRule = FinderRule()) -> Dict[str, torch.Tensor]:
     """Return :meth:`PointingNet.teach` combined over ``views`` mirrors of images (B, 3, H, W).
 
     ``attention``, ``target_xy`` and ``peak_xy`` are those of the combined attention,
-    ``feature`` is (B, views * turns * D): view by view, the object's feature at each of the
-    ``turns`` turns of :meth:`FinderRule.turn_degrees` (module docstring), ``colour`` (B, M)
+    ``feature`` is (B, views * R * D): view by view, the object's feature at each of the R
+    rows of :meth:`FinderRule.bank` (its turns and sizes; module docstring), ``colour`` (B, M)
     the colour histogram and ``patch`` (B, 3, S, S) the pixels at ``peak_xy`` (over the larger
-    square of :attr:`FinderRule.patch_radius_px` where there are turns), ``hand_peak`` (B,) the
+    square of :attr:`FinderRule.patch_radius_px` where the rule banks), ``hand_peak`` (B,) the
     views' mean; the other maps are those of view 0.
     """
     batch = images.shape[0]
@@ -208,10 +261,8 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int,
     combined = {key: value[:batch] for key, value in out.items()}
     peak_xy = peak_soft_argmax(attention)
     per_view = out['feature'].view(views, batch, -1).transpose(0, 1)  # (B, views, D)
-    rule = FinderRule(turns=turns)
-    if turns > 1:
-        per_view = turn_table(net, images, peak_xy, attention, per_view,
-                              rule.turn_degrees(images.device))
+    if rule.banked:
+        per_view = bank_table(net, images, peak_xy, attention, per_view, rule)
     combined.update(attention=attention, target_xy=soft_argmax(attention), peak_xy=peak_xy,
                     feature=per_view.reshape(batch, -1),
                     hand_peak=out['hand_peak'].view(views, batch).mean(0),
@@ -238,11 +289,30 @@ def turn_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
     shown = 180.0 * torch.arange(views, dtype=degrees.dtype, device=degrees.device)
     distinct = torch.unique(wanted)
     missing = distinct[~torch.isin(distinct, shown)]
-    features = torch.cat([per_view, turned_features(net, images, points, attention, missing)],
-                         1)  # (B, views + M, D): the views' turns first
+    features = per_view if not len(missing) else torch.cat(
+        [per_view, turned_features(net, images, points, attention, missing)],
+        1)  # (B, views + M, D): the views' turns first
     angles = torch.cat([shown, missing])
     index = (wanted[..., None] == angles).float().argmax(-1)  # (views, T) into angles
     return features[:, index]
+
+
+def bank_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
+               attention: torch.Tensor, per_view: torch.Tensor, rule: FinderRule
+               ) -> torch.Tensor:
+    """Return (B, views, R, D): view v's feature at each row of :meth:`FinderRule.bank`.
+
+    The rows at size 1 are :func:`turn_table`'s; at another size every turn (and view: the
+    turn 180 degrees on) is seen through a magnified crop.
+    """
+    degrees = rule.turn_degrees(images.device)
+    rows = [turn_table(net, images, points, attention, per_view, degrees)]
+    views = per_view.shape[1]
+    wanted = torch.cat([(degrees + 180.0 * view) % 360.0 for view in range(views)])
+    for ratio in rule.size_ratios(images.device)[1:].tolist():
+        rows.append(turned_features(net, images, points, attention, wanted, ratio).view(
+            per_view.shape[0], views, rule.turns, -1))
+    return torch.cat(rows, 2)
 
 
 def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, torch.Tensor],
@@ -256,15 +326,14 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
     [0, 1] from the answer's score.
     """
     batch = images.shape[0]
-    turns = rule.turns
+    rows = rule.bank_rows
     x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
-    per_view = taught['feature'].view(batch, views, turns, -1).transpose(0, 1).reshape(
-        views * batch, turns, -1)
+    per_view = taught['feature'].view(batch, views, rows, -1).transpose(0, 1).reshape(
+        views * batch, rows, -1)
     cosine = torch.einsum('bcyx,btc->btyx', F.normalize(x_f, dim=1),
                           F.normalize(per_view, dim=2))
-    prior = rule.turn_prior * (1.0 - torch.cos(torch.deg2rad(rule.turn_degrees(images.device)))
-                               ) / 2.0
-    similarity, turn = (unmirrored(cosine, views).mean(0) - prior[:, None, None]).max(1)
+    prior = rule.bank_prior(images.device)
+    similarity, row = (unmirrored(cosine, views).mean(0) - prior[:, None, None]).max(1)
     attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
     if not rule.weighs_appearance:
         peak_xy = peak_soft_argmax(attention)
@@ -280,7 +349,7 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
                 colour_histograms(images, points), taught['colour'][:, None])
         if rule.patch_weight:
             scores = scores + rule.patch_weight * taught_pixels_correlation(
-                images, points, taught['patch'], turn.flatten(1).gather(1, cells), rule)
+                images, points, taught['patch'], row.flatten(1).gather(1, cells), rule)
         best, chosen = (scores / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
         peak_xy = points[torch.arange(batch, device=images.device), chosen]
     return {'response': similarity, 'attention': attention,
@@ -289,18 +358,18 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
 
 
 def taught_pixels_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch.Tensor,
-                              turns: torch.Tensor, rule: FinderRule) -> torch.Tensor:
+                              rows: torch.Tensor, rule: FinderRule) -> torch.Tensor:
     """Return (B, K): the taught pixels (B, 3, S, S) correlated around points (B, K, 2).
 
-    Where the rule has turns, each candidate's pixels are first turned by its turn index
-    (B, K) of :meth:`FinderRule.turn_degrees`.
+    Where the rule banks, each candidate's pixels are first turned and resized as its row
+    (B, K) of :meth:`FinderRule.bank` says.
     """
-    if rule.turns == 1:
+    if not rule.banked:
         return patch_correlation(images, points, patches, rule.max_scale)
     batch, count = points.shape[:2]
     middle = patches.new_full((batch, count, 2), patches.shape[-1] / 2.0)
-    turned = turned_squares(patches, middle, rule.turn_degrees(patches.device)[turns],
-                            2 * RADIUS_PX + 1)
+    degrees, ratios = rule.bank(patches.device)
+    turned = turned_squares(patches, middle, degrees[rows], 2 * RADIUS_PX + 1, ratios[rows])
     return patch_correlation(images.repeat_interleave(count, 0), points.view(-1, 1, 2),
                              turned.flatten(0, 1), rule.max_scale).view(batch, count)
 
@@ -309,5 +378,5 @@ def teach_then_find(net: torch.nn.Module, exemplars: torch.Tensor, searches: tor
                     views: int, rule: FinderRule = FinderRule()
                     ) -> Tuple[Dict[str, torch.Tensor], Dict[str, torch.Tensor]]:
     """Teach the objects of exemplars (B, 3, H, W), find them in searches; return both results."""
-    taught = teach_views(net, exemplars, views, rule.turns)
+    taught = teach_views(net, exemplars, views, rule)
     return taught, find_views(net, searches, taught, views, rule)

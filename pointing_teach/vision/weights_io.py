@@ -17,17 +17,18 @@
 Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`` (the
 :class:`SceneConfig` it was trained at), ``threshold`` (presence confidence for "found"),
 ``views`` (mirrored views teach and find combine, see :mod:`~pointing_teach.vision.views`),
-``colour_weight``, ``patch_weight``, ``max_scale``, ``turns`` and ``turn_prior`` (the
-:class:`~.views.FinderRule` by which the finder weighs the taught colours and pixels in, and
-the turns it teaches at; the threshold is calibrated for it and the views), ``hand_threshold``
+``colour_weight``, ``patch_weight``, ``max_scale``, ``turns``, ``turn_prior``, ``sizes`` and
+``size_prior`` (the :class:`~.views.FinderRule` by which the finder weighs the taught colours
+and pixels in, and the turns and sizes it teaches at; the threshold is calibrated for it and
+the views; older files lack the sizes and teach at one), ``hand_threshold``
 (the hand-presence score below which teach sees no pointing hand,
 :mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
 ``max_attention_elsewhere`` and ``hand_reach_px`` (the localizer's tests of a teach on another
 object, :mod:`~pointing_teach.vision.pointing_tests`; absent: off),
-``other_rules`` (the same network's rules for other numbers of turns, each a dict of ``views``,
-the rule's fields and its own ``threshold``; ``load_weights(..., turns=N)`` reads one in place
-of the first; absent from older files), ``metrics`` (training and evaluation figures) and
-``state_dict``.
+``other_rules`` (the same network's rules for other numbers of turns or sizes, each a dict of
+``views``, the rule's fields and its own ``threshold``; ``load_weights(..., turns=N)`` reads the
+first with N turns in place of the first; absent from older files), ``metrics`` (training and
+evaluation figures) and ``state_dict``.
 """
 
 import dataclasses
@@ -108,9 +109,10 @@ def save_weights(path: str, model: nn.Module, scene: SceneConfig, threshold: flo
     ``other_rules`` are :func:`rule_record` s for other numbers of turns;
     ``hand_threshold`` None leaves teach's hand test off.
     """
-    turns = [rule.turns] + [int(other['turns']) for other in other_rules]
-    if len(set(turns)) != len(turns):
-        raise ValueError('one rule per number of turns, not %s' % turns)
+    banks = [(rule.turns, rule.sizes)] + [(int(other['turns']), int(other.get('sizes', 1)))
+                                          for other in other_rules]
+    if len(set(banks)) != len(banks):
+        raise ValueError('one rule per number of turns and sizes, not %s' % banks)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     hand = {} if hand_threshold is None else {'hand_threshold': float(hand_threshold)}
     torch.save({'format': FORMAT, 'model': model.config.to_dict(),
