@@ -110,7 +110,7 @@ SHIPPED_OTHER_TURNS = (12,)
 BANK_TURN_PRIOR = 0.08
 # With --sizes: what a size ratio of views.SIZE_RANGE costs, placed on training-split pairs
 # (docs/vision.md, "Tried on training pairs").
-BANK_SIZE_PRIOR = 0.05
+BANK_SIZE_PRIOR = 0.08
 # ``train --init``: a fine-tune of a trained network, all of it with the finder phase's losses
 # and on the curriculum's final scenes (the network learned the earlier ones), at a lower
 # learning rate than either phase from scratch (docs/vision.md, "Fine-tuning").
