@@ -271,6 +271,12 @@ def teach_views(net: torch.nn.Module, images: torch.Tensor, views: int,
     return combined
 
 
+def view_turns(degrees: torch.Tensor, views: int) -> torch.Tensor:
+    """Return (views, T): the turns of the image that view v shows at ``degrees`` (T,)."""
+    return (degrees[None, :] + 180.0 * torch.arange(views, device=degrees.device)[:, None]
+            ) % 360.0
+
+
 def turn_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
                attention: torch.Tensor, per_view: torch.Tensor, degrees: torch.Tensor
                ) -> torch.Tensor:
@@ -284,8 +290,7 @@ def turn_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
     if views > 2:
         raise ValueError('turns need views that are turns themselves: 1 or 2 views, not %d'
                          % views)
-    wanted = (degrees[None, :] + 180.0 * torch.arange(views, device=degrees.device)[:, None]
-              ) % 360.0  # (views, T)
+    wanted = view_turns(degrees, views)
     shown = 180.0 * torch.arange(views, dtype=degrees.dtype, device=degrees.device)
     distinct = torch.unique(wanted)
     missing = distinct[~torch.isin(distinct, shown)]
@@ -302,16 +307,17 @@ def bank_table(net: torch.nn.Module, images: torch.Tensor, points: torch.Tensor,
                ) -> torch.Tensor:
     """Return (B, views, R, D): view v's feature at each row of :meth:`FinderRule.bank`.
 
-    The rows at size 1 are :func:`turn_table`'s; at another size every turn (and view: the
-    turn 180 degrees on) is seen through a magnified crop.
+    The rows at size 1 are :func:`turn_table`'s; at another size each distinct turn the views
+    ask for (a view's rows are the turns 180 v degrees on) is seen once, through a magnified
+    crop.
     """
     degrees = rule.turn_degrees(images.device)
     rows = [turn_table(net, images, points, attention, per_view, degrees)]
-    views = per_view.shape[1]
-    wanted = torch.cat([(degrees + 180.0 * view) % 360.0 for view in range(views)])
+    wanted = view_turns(degrees, per_view.shape[1])
+    distinct = torch.unique(wanted)
+    index = (wanted[..., None] == distinct).float().argmax(-1)  # (views, T) into distinct
     for ratio in rule.size_ratios(images.device)[1:].tolist():
-        rows.append(turned_features(net, images, points, attention, wanted, ratio).view(
-            per_view.shape[0], views, rule.turns, -1))
+        rows.append(turned_features(net, images, points, attention, distinct, ratio)[:, index])
     return torch.cat(rows, 2)
 
 
