@@ -123,9 +123,11 @@ class ModelNode(GuardedNode):
                                        turns=turns)
         except (WeightsError, ValueError) as error:
             raise StartupError(str(error)) from None
-        self.get_logger().info('model %s, %s backbone on %s, objects taught at %s'
+        self.get_logger().info('model %s, %s backbone on %s, objects taught at %s%s'
                                % (model.weights_sha256[:12], model.precision,
-                                  describe(model.device), model.rule.describe_bank()))
+                                  describe(model.device), model.rule.describe_bank(),
+                                  ', candidates scored by a learned score'
+                                  if model.rule.scorer else ''))
         return model
 
     @property

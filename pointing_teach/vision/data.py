@@ -34,6 +34,9 @@ VALIDATION_SEED = 77
 # Training-split pairs that neither training (its seed, 1 unless --seed says) nor the threshold
 # calibration (VALIDATION_SEED) draws: rules are chosen on them, so the test set stays unseen.
 CHECK_SEED = 8100
+# Training-split pairs the finder's learned score is fitted on and its threshold placed on
+# (``train --scorer-pairs``), apart from the calibration's and the check's.
+SCORER_SEED = 78
 # Which generator of a MixedGenerator draws a pair comes from stream [seed, index, MIX_STREAM],
 # apart from the pair's own streams (scenes.CHANGE_STREAM is 1).
 MIX_STREAM = 2

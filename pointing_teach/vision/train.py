@@ -63,7 +63,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Optional, Sequence, TextIO, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, TextIO, Tuple, Union
 
 import numpy as np
 import torch
@@ -71,10 +71,11 @@ import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel
 
 from pointing_teach.vision.assets import AssetError
-from pointing_teach.vision.conditions import CameraChanges, scene_change, TrainingChanges
+from pointing_teach.vision.conditions import (CameraChanges, conditions, scene_change,
+                                              TrainingChanges)
 from pointing_teach.vision.data import (add_own_image_arguments, Batch, collate, font_generator,
                                         is_present, MixedGenerator, own_generator, own_images,
-                                        OwnImages, VALIDATION_SEED)
+                                        OwnImages, SCORER_SEED, VALIDATION_SEED)
 from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOICES, model_device
 from pointing_teach.vision.distributed import backend, mean_over_ranks, Ranks
 from pointing_teach.vision.distributed import start as start_ranks, stop as stop_ranks
@@ -85,10 +86,13 @@ from pointing_teach.vision.model import (build_model, CELL_OFFSET, cell_centres,
                                          STRIDE)
 from pointing_teach.vision.monitor import (missing_train_tools, plot_curves, Progress,
                                            TensorBoardLog, TRAIN_TOOLS)
-from pointing_teach.vision.scenes import Recolouring, SceneConfig, SceneGenerator
-from pointing_teach.vision.views import check_views, FinderRule, SIZE_RANGE, teach_then_find
+from pointing_teach.vision.scenes import (Recolouring, SceneChange, SceneConfig,
+                                          SceneGenerator)
+from pointing_teach.vision.scoring import fit_scorer, score_candidates
+from pointing_teach.vision.views import (candidates, check_views, FinderRule, search_views,
+                                         SIZE_RANGE, teach_then_find, teach_views)
 from pointing_teach.vision.weights_io import (load_weights, rule_record, save_weights,
-                                              scene_from_dict, SHIPPED, WeightsError)
+                                              scene_from_dict, set_fields, SHIPPED, WeightsError)
 
 # Shipped recipe (docs/vision.md explains each choice).
 SHIPPED_MODEL = ModelConfig(width=0.125, min_channels=8, beam_outside=-4.0, logit_gain=4.0)
@@ -122,6 +126,13 @@ FINE_TUNE_WARMUP_STEPS = 50
 # hands as well; on the held-out test hands it learned them 2 points less (docs/own_data.md,
 # "Blending").
 FINE_TUNE_BLEND = 0.5
+# With --scorer-pairs N, the banked rules' learned score is fitted on N pairs of every
+# robustness condition and this many times N pairs drawn with TrainingChanges, present and
+# absent (docs/vision.md, "A learned score of the candidates").
+CHANGED_SCORER_PAIRS = 10
+# The localizer's tests of a teach on another object: --calibrate keeps a file's, since the
+# network they were chosen for is the same.
+POINTING_TEST_FIELDS = ('max_attention_elsewhere', 'hand_reach_px')
 # Where the thresholds are calibrated: the run's own training pairs, or the font's alone.
 CALIBRATION_SOURCES = ('training', 'font')
 FINAL_PHASE = ((0, (0, 0)), (0, (1, 1)))  # both early phases end before step 0
@@ -636,6 +647,96 @@ def calibrate_threshold(present: np.ndarray, absent: np.ndarray) -> float:
     return best
 
 
+def scorer_rows(generator: Union[SceneGenerator, MixedGenerator], pairs: int
+                ) -> List[Tuple[str, Union[SceneGenerator, MixedGenerator], SceneChange, int,
+                                bool]]:
+    """Return what a learned score is fitted on: (row, generator, change, pairs, absent too).
+
+    Every robustness condition's row with ``pairs`` pairs, and a row of ``CHANGED_SCORER_PAIRS``
+    times as many drawn with :class:`~.conditions.TrainingChanges`.
+    """
+    rows = [(c.name, c.generator(generator), c.change, pairs, c.absent) for c in conditions()]
+    return rows + [('changed', generator, TrainingChanges().scene_change(),
+                    CHANGED_SCORER_PAIRS * pairs, True)]
+
+
+def candidate_answers(model: torch.nn.Module, generator: Union[SceneGenerator, MixedGenerator],
+                      change: SceneChange, count: int, present: bool, views: int,
+                      rule: FinderRule, batch_size: int = 50
+                      ) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return the finder's candidates' evidence (N, K, E) on pairs 0..count-1 of SCORER_SEED.
+
+    Also (N,) which candidate is the target (IoU >= 0.5 with its box), K where none is.
+    """
+    evidence, answers = [], []
+    device = model_device(model)
+    with torch.inference_mode():
+        for first in range(0, count, batch_size):
+            batch = collate([generator.pair(SCORER_SEED, i, present, change)
+                             for i in range(first, min(first + batch_size, count))]).to(device)
+            taught = teach_views(model, batch.exemplar, views, rule)
+            search = search_views(model, batch.search, taught, views, rule)
+            points, found = candidates(batch.search, taught, rule, search)
+            points = points.cpu().numpy()
+            on_target = np.stack([hits(points[:, k], batch.search_box)
+                                  for k in range(points.shape[1])], 1) if present else \
+                np.zeros(points.shape[:2], dtype=bool)
+            answers.append(torch.from_numpy(np.where(on_target.any(1), on_target.argmax(1),
+                                                     points.shape[1])))
+            evidence.append(found.float().cpu())
+    return torch.cat(evidence), torch.cat(answers)
+
+
+def place_scored_threshold(best: np.ndarray, located: np.ndarray, rows: np.ndarray,
+                           present: np.ndarray) -> Tuple[float, float, float]:
+    """Return the logit threshold for "found" and the mean found and least rejected there.
+
+    The threshold maximises the worse of the mean over rows of the present pairs found
+    (located and at or above it) and the least share of absent pairs rejected in any row that
+    has them. ``best`` (N,) is each pair's best logit, ``located`` whether that candidate is
+    the target, ``rows`` (N,) each pair's row and ``present`` whether its target is there.
+    """
+    finite = np.unique(best[np.isfinite(best)])
+    middles = (finite[:-1] + finite[1:]) / 2 if len(finite) > 1 else finite
+    thresholds = middles[np.linspace(0, len(middles) - 1, min(len(middles), 2000)).astype(int)]
+    above = best[None, :] >= thresholds[:, None]  # (T, N)
+    found = [(above[:, mask] & located[mask]).mean(1) for mask in
+             (present & (rows == row) for row in np.unique(rows[present]))]
+    rejected = [(~above[:, mask]).mean(1) for mask in
+                (~present & (rows == row) for row in np.unique(rows[~present]))]
+    mean_found, least_rejected = np.mean(found, 0), np.min(rejected, 0)
+    best_index = int(np.argmax(np.minimum(mean_found, least_rejected)))
+    return (float(thresholds[best_index]), float(mean_found[best_index]),
+            float(least_rejected[best_index]))
+
+
+def fit_rule_scorer(model: torch.nn.Module, generator: Union[SceneGenerator, MixedGenerator],
+                    views: int, rule: FinderRule, pairs: int) -> Tuple[FinderRule, float, str]:
+    """Return ``rule`` with a learned score of its candidates, its presence threshold, a summary.
+
+    Fitted and placed on training-split pairs of :func:`scorer_rows` (seed ``SCORER_SEED``);
+    the threshold is :func:`place_scored_threshold`'s, as a presence (the logit's sigmoid).
+    """
+    parts = []
+    for index, (name, source, change, count, absent) in enumerate(scorer_rows(generator, pairs)):
+        for present in (True, False) if absent else (True,):
+            evidence, answers = candidate_answers(model, source, change, count, present, views,
+                                                  rule)
+            parts.append((evidence, answers, np.full(count, index), np.full(count, present)))
+    evidence = torch.cat([part[0] for part in parts])
+    answers = torch.cat([part[1] for part in parts])
+    rows = np.concatenate([part[2] for part in parts])
+    present = np.concatenate([part[3] for part in parts])
+    scored = dataclasses.replace(rule, scorer=fit_scorer(evidence, answers))
+    best, chosen = score_candidates(evidence, scored.scorer).max(1)
+    threshold, found, rejected = place_scored_threshold(
+        best.numpy(), (chosen == answers).numpy() & present, rows, present)
+    summary = ('learned score for %s on %d pairs (train split, seed %d): %.1f %% found on '
+               'average over the rows, %.1f %% of the absent rejected in the worst'
+               % (rule.describe_bank(), len(answers), SCORER_SEED, 100 * found, 100 * rejected))
+    return scored, 1.0 / (1.0 + math.exp(-threshold)), summary
+
+
 def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     """Parse the command line."""
     parser = argparse.ArgumentParser(prog='train', description=__doc__.splitlines()[0])
@@ -728,6 +829,13 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                              'threshold of each rule is calibrated on; more cost time and '
                              'place it more surely; the hand threshold is calibrated on as '
                              'many scenes with a hand and without (default %(default)s)')
+    parser.add_argument('--scorer-pairs', type=int, default=0, metavar='PAIRS',
+                        help='fit a learned score of the candidates for each rule with turns '
+                             'or sizes, on PAIRS training pairs of every robustness condition '
+                             'and %d times as many randomly changed ones, and place its '
+                             'threshold there (about 15 min with 12 turns and 100; default 0: '
+                             'the weighted sum, its threshold calibrated as above)'
+                             % CHANGED_SCORER_PAIRS)
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         help='steps with no / one exemplar distractor (default %d %d, 0 0 with '
                              '--init)' % tuple(end for end, _ in defaults.curriculum))
@@ -769,11 +877,15 @@ def finder_rules(args: argparse.Namespace, scene: SceneConfig) -> List[FinderRul
 def finish(result: Dict[str, object], model_config: ModelConfig, train_config: TrainConfig,
            scene: SceneConfig, generator: Union[SceneGenerator, MixedGenerator], out_dir: str,
            ship: bool, views: int, rules: Sequence[FinderRule],
-           pairs: int = CALIBRATION_PAIRS) -> None:
+           pairs: int = CALIBRATION_PAIRS, scorer_pairs: int = 0,
+           pointing_tests: Optional[Dict[str, Any]] = None) -> None:
     """Calibrate a threshold for each matching rule, then write weights, metrics, curves.
 
-    The thresholds are calibrated on ``pairs`` present and absent pairs of ``generator``. The
-    first rule is the file's own; the others are its ``other_rules``.
+    The thresholds are calibrated on ``pairs`` present and absent pairs of ``generator``. With
+    ``scorer_pairs``, each rule that banks (turns or sizes) gets a learned score of its
+    candidates instead, and its threshold is placed with it (:func:`fit_rule_scorer`). The
+    first rule is the file's own; the others are its ``other_rules``. ``pointing_tests``
+    (:data:`POINTING_TEST_FIELDS`) are written as they are given.
     """
     model = result['model']
     threshold, hand_threshold, other_rules = 0.5, None, []
@@ -788,28 +900,42 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
             generator, MixedGenerator) else 'train split'
         sys.stderr.write('calibrating the thresholds of %d rule%s on %d + %d pairs (%s)\n'
                          % (len(rules), '' if len(rules) == 1 else 's', pairs, pairs, source))
-        # Calibrated on training objects and hands: the test split stays unseen.
-        scores = [(presence_scores(model, generator, VALIDATION_SEED, pairs, True, views, each),
-                   presence_scores(model, generator, VALIDATION_SEED, pairs, False, views, each))
-                  for each in rules]
-        thresholds = [calibrate_threshold(present, absent) for present, absent in scores]
-        threshold = thresholds[0]
+        thresholds, scored = [], []
+        for each in rules:
+            if scorer_pairs and each.banked:
+                each, value, fitted = fit_rule_scorer(model, generator, views, each,
+                                                      scorer_pairs)
+                sys.stderr.write('  %s\n' % fitted)
+                metrics.setdefault('scorer_fits', []).append(fitted)
+            else:
+                # Calibrated on training objects and hands: the test split stays unseen.
+                present, absent = (
+                    presence_scores(model, generator, VALIDATION_SEED, pairs, True, views, each),
+                    presence_scores(model, generator, VALIDATION_SEED, pairs, False, views,
+                                    each))
+                value = calibrate_threshold(present, absent)
+                if not scored:
+                    summary = (' (%.1f %% of the present and %.1f %% of the absent calibration '
+                               'pairs judged right)' % (100.0 * np.mean(present >= value),
+                                                        100.0 * np.mean(absent < value)))
+            scored.append(each)
+            thresholds.append(value)
+        rules, rule, threshold = scored, scored[0], thresholds[0]
         other_rules = [rule_record(views, each, value)
                        for each, value in zip(rules[1:], thresholds[1:])]
         metrics['threshold_calibration'] = '%s, seed %d, %d + %d pairs' % (
             source, VALIDATION_SEED, pairs, pairs)
         hand_threshold, metrics['hand_presence'] = calibrate_hand(model, generator, views, pairs)
-        present, absent = scores[0]
-        summary = (': presence threshold %.3f (%.1f %% of the present and %.1f %% of the absent '
-                   'calibration pairs judged right), hand threshold %.3g'
-                   % (threshold, 100.0 * np.mean(present >= threshold),
-                      100.0 * np.mean(absent < threshold), hand_threshold))
+        summary = (': presence threshold %.3f%s, hand threshold %.3g'
+                   % (threshold, summary, hand_threshold))
     else:
         views, rule = 1, FinderRule()  # the regression baselines neither teach nor find
     targets = [os.path.join(out_dir, 'weights.pt')] + ([SHIPPED] if ship else [])
     for path in targets:
         save_weights(path, model, scene, threshold, metrics, views, rule, hand_threshold,
                      other_rules)
+        if pointing_tests:
+            set_fields(path, pointing_tests, {})
     with open(os.path.join(out_dir, 'metrics.json'), 'w') as stream:
         json.dump(dict(metrics, history=result['history'], threshold=threshold,
                        other_rules=other_rules), stream, indent=1)
@@ -818,11 +944,12 @@ def finish(result: Dict[str, object], model_config: ModelConfig, train_config: T
                     phase_boundaries(train_config, scene))
     sys.stderr.write('train: wrote %s%s\n' % (' and '.join(targets), summary))
     if model_config.head == 'pointing':
+        sys.stderr.write('  check it: evaluate --weights %s\n' % targets[0])
+    if model_config.head == 'pointing' and not pointing_tests:
         # The nodes refuse fewer bad teaches without them (docs/own_data.md, section 4).
-        sys.stderr.write('  check it: evaluate --weights %s\n  it has no pointing tests yet: '
-                         'benchmark tables --weights %s --rounds 600 --seed 7 '
-                         '--choose-pointing-tests --write adds them\n'
-                         % (targets[0], targets[-1]))
+        sys.stderr.write('  it has no pointing tests yet: benchmark tables --weights %s '
+                         '--rounds 600 --seed 7 --choose-pointing-tests --write adds them\n'
+                         % targets[-1])
 
 
 def calibrate(args: argparse.Namespace, train_config: TrainConfig,
@@ -830,7 +957,8 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig,
               rules: Sequence[FinderRule]) -> int:
     """Write ``args.calibrate``'s network, calibrated for ``views`` and ``rules``, as a run would.
 
-    Its metrics (the training run's) are kept; the threshold and its calibration are new.
+    Its metrics (the training run's) and its pointing tests (the network's) are kept; the
+    thresholds and their calibration are new.
     """
     model, info = load_weights(args.calibrate, precision='float32')
     if scene_from_dict(info['scene']) != generator.config:
@@ -841,7 +969,8 @@ def calibrate(args: argparse.Namespace, train_config: TrainConfig,
     finish({'model': model, 'history': [], 'metrics': info['metrics'],
             'wall_s': info['metrics'].get('wall_s')}, model.config, train_config,
            generator.config, generator, args.out, args.ship, views, rules,
-           args.calibration_pairs)
+           args.calibration_pairs, args.scorer_pairs,
+           {name: info[name] for name in POINTING_TEST_FIELDS if name in info})
     return 0
 
 
@@ -916,9 +1045,11 @@ def main(argv: Optional[List[str]] = None) -> int:
                             ' '.join(TRAIN_TOOLS)))
         return 1
     given = [args.steps, args.lr, args.width]
-    if args.workers < 0:
-        sys.stderr.write('train: error: --workers must be 0 or more, not %d\n' % args.workers)
-        return 1
+    for flag in ('workers', 'scorer_pairs'):
+        if getattr(args, flag) < 0:
+            sys.stderr.write('train: error: --%s must be 0 or more, not %d\n'
+                             % (flag.replace('_', '-'), getattr(args, flag)))
+            return 1
     if (min(args.batch_size, args.threads, args.calibration_pairs) < 1 or
             any(v is not None and v <= 0 for v in given)):
         sys.stderr.write('train: error: --steps, --batch-size, --threads, --calibration-pairs, '
@@ -1000,7 +1131,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             if ranks.main:
                 finish(result, config, train_config, scene, calibration, out_dir,
                        args.ship and args.baselines is None, args.views, rules,
-                       args.calibration_pairs)
+                       args.calibration_pairs, args.scorer_pairs)
     except (AssetError, ValueError, OSError, WeightsError) as error:
         sys.stderr.write('train: error%s: %s\n' % (
             ' (rank %d)' % ranks.rank if ranks.world_size > 1 else '', error))

@@ -32,7 +32,9 @@ weights). ``views`` mirrored copies run as one batch: view 0 is the image itself
   (s + w_c i + w_p c) / (1 + w_c + w_p), with i the intersection of their colour histogram with
   the taught one and c the best correlation of the taught pixels around them (s, i and c are
   all 1 for a perfect match), and answer with the best: its location, and its score for the
-  presence. With both weights 0 the answer is the highest similarity.
+  presence. With both weights 0 the answer is the highest similarity. A rule with a
+  ``scorer`` (:mod:`.scoring`) scores the same candidates by a learned function of s, i, c and
+  three more terms instead, and its presence is that score's sigmoid.
 
 Turns (beyond the paper; ``FinderRule.turns``): nothing in training shows the network an object
 turned between exemplar and search. With T > 1 turns, teach also computes the object's feature
@@ -58,7 +60,7 @@ the cell centres are those of the uncropped image.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Dict, Mapping, Optional, Tuple
 
 import torch
@@ -69,6 +71,7 @@ from pointing_teach.vision.model import (CELL_OFFSET, peak_soft_argmax, soft_arg
                                          spatial_softmax, STRIDE)
 from pointing_teach.vision.patches import (object_patches, patch_correlation, RADIUS_PX,
                                            turned_grid, turned_squares)
+from pointing_teach.vision.scoring import score_candidates, scorer_size
 
 MIRRORS: Tuple[Tuple[int, ...], ...] = ((), (-2, -1), (-1,), (-2,))
 # Sharpness of the softmax over the averaged cosine similarity: it only shapes the
@@ -100,7 +103,9 @@ class FinderRule:
     ``turns`` is the number of turns the object is taught at (1: as shown only) and
     ``turn_prior`` what a half turn costs against the turn as taught; ``sizes`` the number of
     sizes each turn is taught at (odd: 1 is one of them) and ``size_prior`` what a size ratio
-    of ``SIZE_RANGE`` costs (module docstring).
+    of ``SIZE_RANGE`` costs (module docstring). ``scorer``, where not empty, holds the
+    parameters of a learned score of the candidates (:mod:`.scoring`) that replaces the
+    weighted sum and the network's presence scale.
     """
 
     colour_weight: float = 0.0
@@ -110,8 +115,15 @@ class FinderRule:
     turn_prior: float = 0.0
     sizes: int = 1
     size_prior: float = 0.0
+    scorer: Tuple[float, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
+        # A weights file gives the scorer back as a list; the rule stays hashable as a tuple.
+        object.__setattr__(self, 'scorer', tuple(float(v) for v in self.scorer))
+        if self.scorer and (len(self.scorer) != scorer_size() or
+                            not all(math.isfinite(v) for v in self.scorer)):
+            raise ValueError('scorer must hold %d finite numbers (scoring.scorer_size()), not %d'
+                             % (scorer_size(), len(self.scorer)))
         for name in ('colour_weight', 'patch_weight', 'turn_prior', 'size_prior'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
@@ -331,6 +343,34 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
     soft-argmax) and ``peak_xy`` (B, 2), the answer's location, and ``presence`` (B,) in
     [0, 1] from the answer's score.
     """
+    search = search_views(net, images, taught, views, rule)
+    similarity, attention = search['similarity'], search['attention']
+    if not (rule.weighs_appearance or rule.scorer):
+        peak_xy = peak_soft_argmax(attention)
+        presence = net.presence_of(similarity.flatten(1).max(1).values)
+    else:
+        points, evidence = candidates(images, taught, rule, search)
+        if rule.scorer:
+            best, chosen = score_candidates(evidence, rule.scorer).max(1)
+            presence = torch.sigmoid(best)
+        else:
+            similar, colour, pixels = evidence[..., 0], evidence[..., 1], evidence[..., 2]
+            best, chosen = ((similar + rule.colour_weight * colour + rule.patch_weight * pixels)
+                            / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
+            presence = net.presence_of(best)
+        peak_xy = points[torch.arange(images.shape[0], device=images.device), chosen]
+    return {'response': similarity, 'attention': attention,
+            'target_xy': soft_argmax(attention), 'peak_xy': peak_xy, 'presence': presence}
+
+
+def search_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, torch.Tensor],
+                 views: int, rule: FinderRule) -> Dict[str, torch.Tensor]:
+    """Match the taught objects to images (B, 3, H, W) in one backbone pass over the views.
+
+    Returns ``averaged`` (B, rows, h, w), every bank row's cosine averaged over the views;
+    ``similarity`` (B, h, w), the best row's less its prior, and ``row``, which row that is;
+    and ``attention``, the softmax of the similarity.
+    """
     batch = images.shape[0]
     rows = rule.bank_rows
     x_f = net.backbone(mirrored(symmetric_crop(images), check_views(views)))
@@ -338,29 +378,49 @@ def find_views(net: torch.nn.Module, images: torch.Tensor, taught: Mapping[str, 
         views * batch, rows, -1)
     cosine = torch.einsum('bcyx,btc->btyx', F.normalize(x_f, dim=1),
                           F.normalize(per_view, dim=2))
-    prior = rule.bank_prior(images.device)
-    similarity, row = (unmirrored(cosine, views).mean(0) - prior[:, None, None]).max(1)
-    attention = spatial_softmax(SIMILARITY_SHARPNESS * similarity)
-    if not rule.weighs_appearance:
-        peak_xy = peak_soft_argmax(attention)
-        best = similarity.flatten(1).max(1).values
-    else:
-        values, cells = candidate_peaks(similarity)
-        count = cells.shape[1]
-        points = peak_soft_argmax(attention.repeat_interleave(count, 0),
-                                  peak=cells.flatten()).view(batch, count, 2)
-        scores = values
-        if rule.colour_weight:
-            scores = scores + rule.colour_weight * histogram_intersection(
-                colour_histograms(images, points), taught['colour'][:, None])
-        if rule.patch_weight:
-            scores = scores + rule.patch_weight * taught_pixels_correlation(
-                images, points, taught['patch'], row.flatten(1).gather(1, cells), rule)
-        best, chosen = (scores / (1.0 + rule.colour_weight + rule.patch_weight)).max(1)
-        peak_xy = points[torch.arange(batch, device=images.device), chosen]
-    return {'response': similarity, 'attention': attention,
-            'target_xy': soft_argmax(attention), 'peak_xy': peak_xy,
-            'presence': net.presence_of(best)}
+    averaged = unmirrored(cosine, views).mean(0)
+    similarity, row = (averaged - rule.bank_prior(images.device)[:, None, None]).max(1)
+    return {'averaged': averaged, 'similarity': similarity, 'row': row,
+            'attention': spatial_softmax(SIMILARITY_SHARPNESS * similarity)}
+
+
+def candidates(images: torch.Tensor, taught: Mapping[str, torch.Tensor], rule: FinderRule,
+               search: Mapping[str, torch.Tensor]) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Return the ``CANDIDATES`` best local maxima of a search: locations (B, K, 2), evidence.
+
+    ``search`` is :func:`search_views`' answer; the evidence (B, K, E) is
+    :func:`candidate_evidence`'s.
+    """
+    similarity = search['similarity']
+    values, cells = candidate_peaks(similarity)
+    count = cells.shape[1]
+    points = peak_soft_argmax(search['attention'].repeat_interleave(count, 0),
+                              peak=cells.flatten()).view(similarity.shape[0], count, 2)
+    return points, candidate_evidence(images, taught, rule, values, cells, points,
+                                      search['averaged'], similarity, search['row'])
+
+
+def candidate_evidence(images: torch.Tensor, taught: Mapping[str, torch.Tensor],
+                       rule: FinderRule, values: torch.Tensor, cells: torch.Tensor,
+                       points: torch.Tensor, averaged: torch.Tensor, similarity: torch.Tensor,
+                       row: torch.Tensor) -> torch.Tensor:
+    """Return (B, K, E): the evidence of :data:`.scoring.CANDIDATE_EVIDENCE` per candidate.
+
+    ``values`` and ``cells`` (B, K) are the candidates' similarities and flat cells,
+    ``points`` (B, K, 2) their locations, ``averaged`` (B, rows, h, w) every bank row's cosine
+    averaged over the views, ``similarity`` and ``row`` (B, h, w) the best row's, less its
+    prior, and which row it is. A term the rule gives no weight (and no scorer) is 0.
+    """
+    zeros = values.new_zeros(values.shape)
+    colour = histogram_intersection(colour_histograms(images, points), taught['colour'][:, None]
+                                    ) if rule.colour_weight or rule.scorer else zeros
+    rows = row.flatten(1).gather(1, cells)
+    pixels = taught_pixels_correlation(images, points, taught['patch'], rows, rule
+                                       ) if rule.patch_weight or rule.scorer else zeros
+    as_taught = averaged[:, 0].flatten(1).gather(1, cells)
+    map_mean = similarity.flatten(1).mean(1, keepdim=True).expand_as(values)
+    row_prior = rule.bank_prior(images.device)[rows]
+    return torch.stack([values, colour, pixels, as_taught, map_mean, row_prior], -1)
 
 
 def taught_pixels_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch.Tensor,

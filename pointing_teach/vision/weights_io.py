@@ -20,8 +20,9 @@ Layout: ``format`` (int), ``model`` (a :class:`ModelConfig` as a dict), ``scene`
 ``colour_weight``, ``patch_weight``, ``max_scale``, ``turns``, ``turn_prior``, ``sizes`` and
 ``size_prior`` (the :class:`~.views.FinderRule` by which the finder weighs the taught colours
 and pixels in, and the turns and sizes it teaches at; the threshold is calibrated for it and
-the views; older files lack the sizes and teach at one), ``hand_threshold``
-(the hand-presence score below which teach sees no pointing hand,
+the views; older files lack the sizes and teach at one), ``scorer`` (the rule's learned score
+of the candidates, :mod:`~.scoring`, floats; empty or absent: the weighted sum),
+``hand_threshold`` (the hand-presence score below which teach sees no pointing hand,
 :mod:`~pointing_teach.vision.hand`; absent from older files, which teach without the test),
 ``max_attention_elsewhere`` and ``hand_reach_px`` (the localizer's tests of a teach on another
 object, :mod:`~pointing_teach.vision.pointing_tests`; absent: off),
@@ -181,7 +182,8 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
                 '--calibrate %s --turns %d, or use one it has'
                 % (path, turns, ', '.join(map(str, calibrated_turns(info))), path, turns))
         first = rule_record(info['views'], finder_rule(info), info['threshold'])
-        info.update(chosen[0], other_rules=[first] + [
+        # A rule record from before a field existed has that field's default, not the first's.
+        info.update(dataclasses.asdict(FinderRule()), **chosen[0], other_rules=[first] + [
             other for other in info['other_rules'] if other is not chosen[0]])
     return model, info
 
