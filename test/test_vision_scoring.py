@@ -97,6 +97,12 @@ def test_a_scorer_of_the_wrong_size_or_not_finite_is_refused(scorer) -> None:
         FinderRule(scorer=scorer)
 
 
+@pytest.mark.parametrize('scorer', [5, ['a'] * scorer_size()])
+def test_a_scorer_that_is_not_numbers_is_refused_as_a_value_error(scorer) -> None:
+    with pytest.raises(ValueError, match='scorer must be a sequence of numbers'):
+        FinderRule(scorer=scorer)
+
+
 def test_find_answers_with_the_scorers_best_candidate_and_its_sigmoid() -> None:
     torch.manual_seed(2)
     net = build_model(TINY).eval()

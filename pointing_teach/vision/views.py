@@ -119,7 +119,11 @@ class FinderRule:
 
     def __post_init__(self) -> None:
         # A weights file gives the scorer back as a list; the rule stays hashable as a tuple.
-        object.__setattr__(self, 'scorer', tuple(float(v) for v in self.scorer))
+        try:
+            object.__setattr__(self, 'scorer', tuple(float(v) for v in self.scorer))
+        except (TypeError, ValueError):
+            raise ValueError('scorer must be a sequence of numbers, not %r'
+                             % (self.scorer,)) from None
         if self.scorer and (len(self.scorer) != scorer_size() or
                             not all(math.isfinite(v) for v in self.scorer)):
             raise ValueError('scorer must hold %d finite numbers (scoring.scorer_size()), not %d'
