@@ -648,16 +648,15 @@ def calibrate_threshold(present: np.ndarray, absent: np.ndarray) -> float:
 
 
 def scorer_rows(generator: Union[SceneGenerator, MixedGenerator], pairs: int
-                ) -> List[Tuple[str, Union[SceneGenerator, MixedGenerator], SceneChange, int,
-                                bool]]:
-    """Return what a learned score is fitted on: (row, generator, change, pairs, absent too).
+                ) -> List[Tuple[Union[SceneGenerator, MixedGenerator], SceneChange, int, bool]]:
+    """Return the rows a learned score is fitted on: (generator, change, pairs, absent too).
 
     Every robustness condition's row with ``pairs`` pairs, and a row of ``CHANGED_SCORER_PAIRS``
     times as many drawn with :class:`~.conditions.TrainingChanges`.
     """
-    rows = [(c.name, c.generator(generator), c.change, pairs, c.absent) for c in conditions()]
-    return rows + [('changed', generator, TrainingChanges().scene_change(),
-                    CHANGED_SCORER_PAIRS * pairs, True)]
+    rows = [(c.generator(generator), c.change, pairs, c.absent) for c in conditions()]
+    return rows + [(generator, TrainingChanges().scene_change(), CHANGED_SCORER_PAIRS * pairs,
+                    True)]
 
 
 def candidate_answers(model: torch.nn.Module, generator: Union[SceneGenerator, MixedGenerator],
@@ -718,7 +717,7 @@ def fit_rule_scorer(model: torch.nn.Module, generator: Union[SceneGenerator, Mix
     the threshold is :func:`place_scored_threshold`'s, as a presence (the logit's sigmoid).
     """
     parts = []
-    for index, (name, source, change, count, absent) in enumerate(scorer_rows(generator, pairs)):
+    for index, (source, change, count, absent) in enumerate(scorer_rows(generator, pairs)):
         for present in (True, False) if absent else (True,):
             evidence, answers = candidate_answers(model, source, change, count, present, views,
                                                   rule)
