@@ -19,11 +19,12 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from pointing_teach.vision.beams import beam_bank, beam_kernels, soft_modulation
-from pointing_teach.vision.model import (build_model, feature_size, ModelConfig,
-                                         native_bfloat16, peak_soft_argmax, soft_argmax,
-                                         spatial_softmax)
+from pointing_teach.vision.model import (build_model, feature_size, INPUT_MEAN, INPUT_SCALE,
+                                         ModelConfig, native_bfloat16, peak_soft_argmax,
+                                         soft_argmax, spatial_softmax)
 from pointing_teach.vision.scenes import SceneConfig
 from pointing_teach.vision.views import FinderRule
 from pointing_teach.vision.weights_io import (calibrated_turns, finder_rule, FORMAT,
@@ -138,6 +139,21 @@ def test_odd_input_shapes(height, width) -> None:
     assert taught['feature'].shape == (2, net.feature_dim)
     assert found['response'].shape == (1, feature_size(width), feature_size(height))
     assert torch.allclose(taught['attention'].sum((1, 2)), torch.ones(2))
+
+
+def test_the_backbone_is_the_papers_order_of_elu_then_max_pool() -> None:
+    # The backbone pools before its ELU (the same numbers, fewer ELUs): check against the
+    # paper's order, convolution, ELU, pool, run by hand with the same layers.
+    backbone = build_model(TINY).backbone.eval()
+    images = torch.rand(2, 3, 63, 70)
+    x = (images - INPUT_MEAN) * INPUT_SCALE
+    for layer in backbone.layers:
+        if isinstance(layer, torch.nn.Conv2d):
+            x = F.elu(layer(x))
+        elif isinstance(layer, torch.nn.MaxPool2d):
+            x = layer(x)
+    with torch.inference_mode():
+        assert torch.equal(backbone(images), x.detach())
 
 
 def test_smaller_than_the_receptive_field_is_refused() -> None:

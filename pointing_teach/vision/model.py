@@ -106,9 +106,12 @@ class Backbone(nn.Module):
         super().__init__()
         layers, previous = [], 3
         for index, count in enumerate(channels):
-            layers += [nn.Conv2d(previous, count, 3), nn.ELU()]
+            layers.append(nn.Conv2d(previous, count, 3))
+            # ELU is increasing, so it commutes with a max-pool: pooling first gives the same
+            # numbers for a quarter of the ELUs on the largest maps (find 3 % faster).
             if index in POOL_AFTER:
                 layers.append(nn.MaxPool2d(2))
+            layers.append(nn.ELU())
             previous = count
         self.layers = nn.Sequential(*layers)
         self.inference_dtype = torch.float32  # see use_precision

@@ -141,7 +141,9 @@ def foreground_masks(patches: torch.Tensor, distance: float = FOREGROUND_DISTANC
     inner = torch.zeros(side, side, dtype=torch.bool, device=patches.device)
     inner[BORDER_PX:side - BORDER_PX, BORDER_PX:side - BORDER_PX] = True
     surface = patches.flatten(2)[:, :, ~inner.flatten()].median(2).values  # (B, 3)
-    masks = ((patches - surface[:, :, None, None]).norm(dim=1) > distance).to(patches.dtype)
+    # The squared distance: a norm over the channel axis took a fifth of find's pixel test.
+    squared = (patches - surface[:, :, None, None]).square().sum(1)
+    masks = (squared > distance * distance).to(patches.dtype)
     whole = masks.flatten(1).sum(1) < MIN_FOREGROUND
     return torch.where(whole[:, None, None], torch.ones_like(masks), masks)
 
@@ -166,17 +168,18 @@ def patch_correlation(images: torch.Tensor, points: torch.Tensor, patches: torch
     mean = (patches * masks).flatten(2).sum(2) / weight[:, None]
     template = (patches - mean[:, :, None, None]) * masks
     # Grouped convolutions, one group per region and channel: the cross terms with the
-    # template, then each window's masked sums of the pixels and of their squares (a
-    # plain avg_pool2d over the windows took six times as long on these CPUs).
+    # template, then each window's masked sums of the pixels per channel and of their
+    # squares over the channels (a plain avg_pool2d over the windows took six times as long
+    # on these CPUs).
     cross = F.conv2d(regions.reshape(1, -1, *regions.shape[-2:]),
                      template.repeat_interleave(per_region, 0).reshape(-1, 1, side, side),
                      groups=3 * len(regions)).view(len(regions), 3, -1).sum(1)
-    both = torch.cat([regions, regions * regions], 1)
+    both = torch.cat([regions, regions.square().sum(1, keepdim=True)], 1)
     sums = F.conv2d(both.reshape(1, -1, *both.shape[-2:]),
-                    masks.repeat_interleave(6 * per_region, 0), groups=6 * len(regions)
-                    ).view(len(regions), 2, 3, -1)
-    counts = weight.repeat_interleave(per_region)[:, None, None]
-    spread = (sums[:, 1] - sums[:, 0] * sums[:, 0] / counts).clamp(min=0).sum(1).sqrt()
+                    masks.repeat_interleave(4 * per_region, 0), groups=4 * len(regions)
+                    ).view(len(regions), 4, -1)
+    counts = weight.repeat_interleave(per_region)[:, None]
+    spread = (sums[:, 3] - sums[:, :3].square().sum(1) / counts).clamp(min=0).sqrt()
     norm = template.flatten(1).norm(dim=1).repeat_interleave(per_region)[:, None]
     correlation = torch.where((spread > _FLAT) & (norm > _FLAT),
                               cross / (spread * norm).clamp(min=_FLAT * _FLAT),
