@@ -17,11 +17,13 @@ the ``/compressed`` twins of the overlays and of the camera."""
 
 import subprocess
 import sys
+import time
 
 import cv2
 import numpy as np
 import pytest
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, Image
@@ -86,27 +88,36 @@ def test_a_best_effort_publisher_joining_makes_the_subscription_best_effort(node
     ('best_effort', 640, 480, 30, 60, 57),  # 95 %: benchmark transport measures the rate
     ('reliable', 5000, 5000, 1, 1, 1),
 ])
-def test_frames_of_a_camera_in_another_process_arrive(node, spin_until, reliability, width,
-                                                      height, fps, frames, needed):
+def test_frames_of_a_camera_in_another_process_arrive(ros_context, reliability, width, height,
+                                                      fps, frames, needed):
     """Frames from a publisher in its own process (benchmark transport's camera stand-in).
 
     Before the subscription matched the publishers and the shared-memory segment was
     enlarged, about a quarter of the 640x480 frames arrived and a 5000x5000 one never did.
+    The node spins on a single-threaded executor: spin_once of Jazzy's multithreaded one
+    stalled for up to 0.6 s at a time here, longer than the subscription's queue holds.
     """
+    node = rclpy.create_node('viewer', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
     latest = LatestImage(node, 'other_process/image_raw')
     camera = subprocess.Popen([sys.executable, '-m', 'pointing_teach.benchmarks.transport',
                                'other_process/image_raw', reliability, str(width), str(height),
                                str(fps), str(frames / fps)], stdout=subprocess.PIPE, text=True)
     try:
-        spin_until(lambda: camera.poll() is not None, timeout=90.0)
+        deadline = time.monotonic() + 90.0
+        while camera.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
         assert camera.wait(timeout=10) == 0
+        assert camera.stdout.read().strip().splitlines()[-1] == 'published %d' % frames
+        assert latest.frames_received >= needed
+        assert latest.get(60.0).rgb.shape == (height, width, 3)
     finally:
         if camera.poll() is None:
             camera.kill()
             camera.wait()
-    assert camera.stdout.read().strip().splitlines()[-1] == 'published %d' % frames
-    assert latest.frames_received >= needed
-    assert latest.get(60.0).rgb.shape == (height, width, 3)
+        executor.shutdown()
+        node.destroy_node()
 
 
 def test_no_image_names_the_domain_and_what_to_check(node):
