@@ -56,9 +56,9 @@ def peer(ros_context, executor):
 
 
 def _start(ros_context, executor, port, **parameters):
-    # The node's own reply timeout: a 0.3 s one timed the emulator's pty out (a write
-    # timeout, the driver reconnecting) on a loaded 2-core CI machine.
-    values = {'port': port, 'reconnect_period_s': 0.2, 'reply_timeout_s': 1.0}
+    # The node's own reply timeout: a 0.3 s one, then a 1 s one, timed the emulator's pty
+    # out (a write timeout, the driver reconnecting) on a loaded 2-core CI machine.
+    values = {'port': port, 'reconnect_period_s': 0.2, 'reply_timeout_s': 3.0}
     values.update(parameters)
     node = DobotNode(context=ros_context, parameter_overrides=[
         Parameter(name, value=value) for name, value in values.items()])
@@ -210,7 +210,12 @@ def test_a_missing_port_is_reported_and_reconnected_when_it_appears(
     assert spin_until(lambda: diagnostics, 10.0)
     status = diagnostics[-1].status[0]
     assert status.level == DiagnosticStatus.ERROR and 'not connected to' in status.message
-    answer = _call(spin_until, peer, Trigger, 'home')
+    # A call during one of the retries to open the port is answered 'busy (connecting)'.
+    for _ in range(20):
+        answer = _call(spin_until, peer, Trigger, 'home')
+        if 'busy (connecting)' not in answer.message:
+            break
+        spin_until(lambda: False, 0.1)
     assert not answer.success and 'not connected to %s' % link in answer.message
     with MagicianEmulator(time_scale=FAST, link=link) as arm:
         assert spin_until(lambda: node.connected, 10.0), node.status

@@ -48,6 +48,9 @@ from pointing_teach.vision.views import FinderRule
 from pointing_teach.vision.weights_io import rule_record, save_weights
 
 
+IMAGE_AGE_S = 60.0
+
+
 @pytest.fixture
 def scene() -> np.ndarray:
     """Return a 200x160 RGB test image."""
@@ -61,10 +64,13 @@ class Cell:
                  **finder_parameters):
         self.spin_until = spin_until
         self._call = call
-        # No calibration (unless a test writes one there): the raw-frame path.
+        # No calibration (unless a test writes one there): the raw-frame path. The camera
+        # stand-in publishes a frame once, so a machine that stalls for the 2 s default
+        # between show and a call must not make it stale (test_stale_image_is_refused sets 0).
         shared = [Parameter('library_dir', value=str(library_dir)),
                   Parameter('calibration_file',
-                            value=str(library_dir.parent / 'calibration.yaml'))]
+                            value=str(library_dir.parent / 'calibration.yaml')),
+                  Parameter('max_image_age_s', value=IMAGE_AGE_S)]
         self.localizer = LocalizerNode(model=model, context=context,
                                        parameter_overrides=shared)
         self.finder = FinderNode(model=model, context=context, parameter_overrides=shared + [
