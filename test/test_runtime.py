@@ -26,12 +26,13 @@ import pytest
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.task import Task
 from std_msgs.msg import String
 
 from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
                                           FASTDDS_PROFILE, InlineCallbackGroup,
-                                          InlineMultiThreadedExecutor, shutdown_executor,
-                                          spin_until_shutdown, use_own_domain)
+                                          InlineMultiThreadedExecutor, quiet_half_built_futures,
+                                          shutdown_executor, spin_until_shutdown, use_own_domain)
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -278,3 +279,25 @@ def test_a_process_stalled_with_the_gil_held_exits_1_with_its_stacks_and_a_sleep
         assert 'in tick' in stderr  # where it stalled, with every thread's stack
     else:
         assert process.returncode == 0 and 'Timeout' not in stderr, stderr
+
+
+def test_a_half_built_rclpy_future_is_collected_quietly_and_other_errors_still_show() -> None:
+    # What a KeyboardInterrupt inside Future.__init__ leaves: a Task without _exception.
+    shown = []
+    previous = sys.unraisablehook
+    sys.unraisablehook = quiet_half_built_futures(shown.append)
+    try:
+        half_built = Task.__new__(Task)
+        del half_built
+        gc.collect()
+        assert shown == []
+
+        class Broken:
+            def __del__(self):
+                raise ValueError('still reported')
+        broken = Broken()
+        del broken
+        gc.collect()
+    finally:
+        sys.unraisablehook = previous
+    assert [str(each.exc_value) for each in shown] == ['still reported']

@@ -245,8 +245,29 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
     if usage is not None and wants_help(args):
         return print_usage(usage)
     configure_middleware()
+    sys.unraisablehook = quiet_half_built_futures(sys.unraisablehook)
     with StallWatchdog(stall_limit_s):
         return _spin_nodes(make_nodes, args, threads, executor)
+
+
+def quiet_half_built_futures(previous: Callable[[Any], None]) -> Callable[[Any], None]:
+    """Return an unraisable hook that drops rclpy's half-built futures and passes on the rest.
+
+    A Ctrl-C's KeyboardInterrupt can land in the main thread's spin while rclpy builds a Task,
+    before ``Future.__init__`` has set ``_exception``; the shutdown then goes on as it should,
+    but the half-built Task's ``__del__`` raises AttributeError when it is collected, and
+    Python prints that as a traceback ("Exception ignored in: <function Future.__del__>"; the
+    camera's SIGUSR1-then-SIGINT test met it once in CI). Every other unraisable exception
+    still reaches ``previous``.
+    """
+    def hook(unraisable: Any) -> None:
+        where = unraisable.object
+        if isinstance(unraisable.exc_value, AttributeError) and \
+                getattr(where, '__module__', None) == 'rclpy.task' and \
+                getattr(where, '__name__', None) == '__del__':
+            return
+        previous(unraisable)
+    return hook
 
 
 def _spin_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]],
