@@ -75,6 +75,12 @@ def test_the_realistic_world_gives_the_model_nodes_its_table_view_and_the_user_w
     assert cell.world_arguments('ideal') == ['-p', 'sim_cell:world:="ideal"']
 
 
+def test_the_simulated_cell_is_the_realistic_world_unless_told_otherwise() -> None:
+    assert cell.simulated_world(False, None) == 'realistic'
+    assert cell.simulated_world(False, 'ideal') == 'ideal'
+    assert cell.simulated_world(True, None) is None
+
+
 def test_a_world_for_the_hardware_is_refused(capsys) -> None:
     with pytest.raises(SystemExit) as exit_info:
         cell.main(['cell', '--hardware', '--world', 'realistic'])

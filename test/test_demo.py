@@ -36,11 +36,11 @@ from pointing_teach.robot.calibration import BoardSpec, CalibrationError, find_b
 def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
     monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
     report_path = tmp_path / 'report.json'
-    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--seed', '2',
-                        '--output', str(tmp_path / 'out'), '--json', str(report_path)])
+    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--seed', '2', '--world',
+                        'ideal', '--output', str(tmp_path / 'out'), '--json', str(report_path)])
     report = json.loads(report_path.read_text())
     summary, rounds = report['summary'], report['rounds']
-    assert [r['index'] for r in rounds] == [1, 2]
+    assert [r['index'] for r in rounds] == [1, 2] and summary['world'] == 'ideal'
     assert 'calibrated from chessboard' in summary['calibration']
     assert status == (0 if summary['picked_right'] == 2 else 1)
     for r in rounds:
@@ -58,11 +58,12 @@ def test_two_rounds_report_what_happened(tmp_path, monkeypatch):
 def test_realistic_rounds_report_the_turn_the_light_and_the_track_rate(tmp_path, monkeypatch):
     monkeypatch.setenv('ROS_HOME', str(tmp_path / 'ros_home'))
     report_path = tmp_path / 'report.json'
-    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--world', 'realistic',
-                        '--seed', '5', '--track', '--output', str(tmp_path / 'out'),
-                        '--json', str(report_path)])
+    # The realistic world is the default one.
+    status = demo.main(['--rounds', '2', '--time-scale', '0.05', '--seed', '5', '--track',
+                        '--output', str(tmp_path / 'out'), '--json', str(report_path)])
     report = json.loads(report_path.read_text())
     summary, rounds = report['summary'], report['rounds']
+    assert summary['world'] == 'realistic'
     assert status == (0 if summary['picked_right'] == 2 else 1)
     # The finder's "not here" ends a round before the pick: nothing is picked then.
     assert summary['picked_wrong'] == sum(
@@ -91,7 +92,7 @@ def test_a_fresh_frame_reaches_every_node_that_works_on_the_latest_image(tmp_pat
     rclpy.init(args=[])
     cell = None
     try:
-        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05)
+        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, world='ideal')
         names = sorted(node.get_name() for node in cell.viewers)
         assert names == ['calibration', 'finder', 'localizer']
         for shown in (True, False, True, False):
@@ -109,7 +110,8 @@ def test_while_tracking_the_finder_is_a_process_of_its_own_and_ends_with_the_dem
     rclpy.init(args=[])
     cell = None
     try:
-        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, track=True)
+        cell = demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, world='ideal',
+                         track=True)
         assert sorted(node.get_name() for node in cell.viewers) == ['calibration', 'localizer']
         (finder,) = cell.apart.children
         assert finder.name == 'finder' and finder.process.pid != os.getpid()
@@ -127,10 +129,27 @@ def test_a_param_of_the_finder_apart_is_checked_by_name(tmp_path):
     rclpy.init(args=[])
     try:
         with pytest.raises(StartupError, match="finder has no parameter 'trak'"):
-            demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, track=True,
+            demo.Demo(str(tmp_path / 'out'), seed=2, time_scale=0.05, world='ideal', track=True,
                       parameters=[demo.parse_parameter('finder:trak:=true')])
     finally:
         rclpy.try_shutdown()
+
+
+def test_the_exit_status_asks_for_a_share_of_the_rounds_picked():
+    def summary(picked: int, rounds: int = 10) -> dict:
+        return {'picked_right': picked, 'rounds': rounds}
+
+    assert demo.succeeded(summary(9), 0.9) and not demo.succeeded(summary(8), 0.9)
+    assert demo.succeeded(summary(2, 2), 0.9) and not demo.succeeded(summary(1, 2), 0.9)
+    assert demo.succeeded(summary(48, 50), 0.95) and not demo.succeeded(summary(47, 50), 0.95)
+    assert not demo.succeeded(summary(9), 1.0) and demo.succeeded(summary(0), 0.0)
+
+
+def test_a_min_success_outside_zero_to_one_is_refused(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(['--min-success', '95'])
+    assert exit_info.value.code == 2
+    assert '--min-success is a share of the rounds, 0-1, not 95' in capsys.readouterr().err
 
 
 def test_short_names_drop_the_code_points():

@@ -164,8 +164,9 @@ def measure_idle_cpu(seconds: float, fps: float) -> None:
     with tempfile.TemporaryDirectory() as home:
         env = dict(os.environ, ROS_HOME=home)
         cell = subprocess.Popen(
-            [os.path.join(scripts, 'cell'), '--no-console', '--ros-args', '-p',
-             'sim_cell:fps:=%s' % fps], env=env, stdout=subprocess.DEVNULL,
+            # The world ConsoleCell simulates for the rest of this benchmark.
+            [os.path.join(scripts, 'cell'), '--no-console', '--world', 'ideal', '--ros-args',
+             '-p', 'sim_cell:fps:=%s' % fps], env=env, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
         console = subprocess.Popen([os.path.join(scripts, 'console'), '--ros-args', '-p',
                                     'port:=0'], env=env, stdout=subprocess.DEVNULL,

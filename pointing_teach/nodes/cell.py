@@ -22,8 +22,10 @@ Python executor's hold on the GIL keeps it from.
 By default the hardware is simulated: ``sim_cell`` publishes the camera and hosts the emulated
 Magician, and the ``dobot`` node opens the emulator's port. With ``--hardware`` the ``camera``
 node and the ``dobot`` node talk to the real devices. The operator's web console comes along
-unless ``--no-console`` is given; ``--world realistic`` simulates a tilted wide-angle
-webcam and gives the localizer and the finder the table view and the turns it needs. Each
+unless ``--no-console`` is given. The simulated world is the realistic one (a tilted wide-angle
+webcam, objects at any yaw, drifting light), with the table view and the turns the localizer and
+the finder need to see it as the network was trained to; ``--world ideal`` simulates the easy
+world the model was trained for instead. Each
 node starts from the package's parameter file (config/<node>.yaml, as the launch file does:
 camera device 0, arm on /dev/ttyUSB0); ``--ros-args --params-file`` or ``-p node:name:=value``
 given to ``cell`` come after them and win. Each node keeps its own name, so
@@ -78,12 +80,21 @@ WORLDS: Dict[str, Dict[str, Dict[str, Any]]] = {
     'realistic': {'sim_cell': {'world': 'realistic'}, 'localizer': _REALISTIC_MODEL,
                   'finder': _REALISTIC_MODEL},
 }
+# The world cell, the launch file and demo simulate unless told otherwise, as a user's cell is.
+# sim_cell's own parameter stays 'ideal': run alone, it cannot give the model nodes the table
+# view that the realistic world needs.
+DEFAULT_WORLD = 'realistic'
 
 
 def world_parameters(world: str) -> Dict[str, List[Parameter]]:
     """Return the per-node parameters of the simulated ``world`` (a key of ``WORLDS``)."""
     return {node: [Parameter(name, value=value) for name, value in values.items()]
             for node, values in WORLDS[world].items()}
+
+
+def simulated_world(hardware: bool, world: Optional[str]) -> Optional[str]:
+    """Return the world to simulate: ``world``, ``DEFAULT_WORLD`` if None; None for hardware."""
+    return None if hardware else world or DEFAULT_WORLD
 
 
 def world_arguments(world: str) -> List[str]:
@@ -200,8 +211,7 @@ def main(args: Optional[List[str]] = None) -> int:
                         help="do not start the operator's web console")
     parser.add_argument('--world', choices=sorted(WORLDS),
                         help="the simulated world, with the localizer's and the finder's "
-                             'table view and turns to match (default: as config/sim_cell.yaml '
-                             'says, ideal)')
+                             'table view and turns to match (default %s)' % DEFAULT_WORLD)
     parser.add_argument('--processes', action='store_true',
                         help='give every node a process of its own, as the launch file does: '
                              "the finder then tracks at the camera's rate (in one process, "
@@ -214,13 +224,14 @@ def main(args: Optional[List[str]] = None) -> int:
         parser.error('--world sets up the simulated cell, not --hardware')
     if options.respawn and not options.processes:
         parser.error('--respawn restarts the processes of --processes: give both')
+    world = simulated_world(options.hardware, options.world)
     if options.processes:
-        return run_processes(options.hardware, not options.no_console, options.world,
+        return run_processes(options.hardware, not options.no_console, world,
                              ros_arguments(args[1:]), options.respawn)
     print('cell: every node in this process; finder.track follows at only a few Hz here, '
           '--processes gives each node its own', flush=True)
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
-                     with_package_parameters(args, options.hardware, options.world),
+                     with_package_parameters(args, options.hardware, world),
                      threads=8)
 
 

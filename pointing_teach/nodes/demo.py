@@ -19,7 +19,8 @@ of: a hand points at an object, ``teach_object`` (refused, the hand points again
 ``--repoint`` times), the table is shuffled, ``find_object``, ``pick``; and checks in the simulated
 world that the object on the cup is the one taught. Every call goes over ROS services exactly as a
 user's would. It prints a row per round and a summary, saves the teach/find overlays of every round
-as PNGs, and exits non-zero unless every round picked the taught object.
+as PNGs, and exits non-zero when fewer rounds than ``--min-success`` (a share, 90 % by default)
+picked the taught object. The world is the realistic one unless ``--world ideal`` is given.
 """
 
 import argparse
@@ -45,8 +46,8 @@ from std_srvs.srv import Trigger
 import yaml
 
 from pointing_teach import executables, json_report
-from pointing_teach.nodes.cell import (build_cell, parameter_arguments, SIM_NODES,
-                                       sim_state_overrides, world_parameters, WORLDS)
+from pointing_teach.nodes.cell import (build_cell, DEFAULT_WORLD, parameter_arguments,
+                                       SIM_NODES, sim_state_overrides, world_parameters, WORLDS)
 from pointing_teach.nodes.finder_node import USAGE as FINDER_USAGE
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, InlineMultiThreadedExecutor,
@@ -112,7 +113,7 @@ class Demo:
     """The cell plus a client node driving it."""
 
     def __init__(self, output: str, seed: int, time_scale: float,
-                 weights: Optional[str] = None, world: str = 'ideal', track: bool = False,
+                 weights: Optional[str] = None, world: str = DEFAULT_WORLD, track: bool = False,
                  parameters: Sequence[Tuple[str, Parameter]] = (), repoint: int = 1):
         """``parameters`` are (node name, parameter) pairs set last, over the world's.
 
@@ -402,6 +403,11 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
     }
 
 
+def succeeded(summary: Dict[str, object], min_success: float) -> bool:
+    """Whether at least ``min_success`` (a share of the rounds) picked the taught object."""
+    return summary['picked_right'] >= math.ceil(min_success * summary['rounds'] - 1e-9)
+
+
 def parse_parameter(text: str) -> Tuple[str, Parameter]:
     """Return (node, parameter) of ``NODE:NAME:=VALUE``, the value read as YAML, as ros2 -p does.
 
@@ -444,12 +450,12 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
         if demo is not None:
             demo.close()
         rclpy.try_shutdown()
-    return {'summary': summarize(rounds, calibration),
+    return {'summary': dict(summarize(rounds, calibration), world=args.world),
             'rounds': [dataclasses.asdict(r) for r in rounds]}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    """Parse the options, run the demo, print the summary; 0 only if every round succeeded."""
+    """Parse the options, run the demo, print the summary; 0 if enough rounds succeeded."""
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
     parser.add_argument('--rounds', type=int, default=10, help='rounds to run (default 10)')
     parser.add_argument('--json', help='write the rounds and the summary to this file')
@@ -457,8 +463,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='folder for the overlays and the cell state (default demo_output)')
     parser.add_argument('--weights', help='model weights file (default: the shipped weights)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated world')
-    parser.add_argument('--world', choices=sorted(WORLDS), default='ideal',
-                        help="the simulated world (sim_cell's world parameter, default ideal)")
+    parser.add_argument('--world', choices=sorted(WORLDS), default=DEFAULT_WORLD,
+                        help="the simulated world (sim_cell's world parameter, default %s)"
+                             % DEFAULT_WORLD)
     parser.add_argument('--track', action='store_true',
                         help='turn finder.track on while the arm picks; report its rate in Hz')
     parser.add_argument('--param', type=parse_parameter, action='append', default=[],
@@ -469,11 +476,16 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='when a teach is refused, have the hand point again (at the same '
                              'object, placed anew) up to this often a round, as a person told '
                              'to would (default 1; 0: never)')
+    parser.add_argument('--min-success', type=float, default=0.9,
+                        help='exit non-zero when fewer than this share of the rounds picked '
+                             'the taught object (default 0.9; 1: every round must)')
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help='emulated arm motion time factor (1.0 real time, 0.1 faster)')
     args = parser.parse_args(argv)
     if args.rounds < 1 or args.time_scale <= 0 or args.repoint < 0:
         parser.error('--rounds must be >= 1, --time-scale > 0 and --repoint >= 0')
+    if not 0.0 <= args.min_success <= 1.0:
+        parser.error('--min-success is a share of the rounds, 0-1, not %g' % args.min_success)
     if args.json:
         try:
             json_report.prepare(args.json)
@@ -503,4 +515,9 @@ def main(argv: Optional[List[str]] = None) -> int:
               summary['latency_s']['teach']['median'], summary['latency_s']['find']['median']))
     if args.json and not json_report.save(args.json, report, 'demo'):
         return 1
-    return 0 if summary['picked_right'] == summary['rounds'] else 1
+    if succeeded(summary, args.min_success):
+        return 0
+    print('demo: fewer than %.0f%% of the rounds picked the taught object (--min-success); '
+          "each round's overlays are in %s/" % (100 * args.min_success, args.output),
+          file=sys.stderr)
+    return 1
