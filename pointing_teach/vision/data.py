@@ -17,7 +17,7 @@
 import argparse
 import dataclasses
 from dataclasses import dataclass
-from typing import List, Optional, Sequence
+from typing import Iterator, List, Optional, Sequence, Union
 
 import numpy as np
 import torch
@@ -87,6 +87,15 @@ def collate(pairs: Sequence[ScenePair]) -> Batch:
         present=torch.tensor([p.present for p in pairs]),
         shows_target=torch.tensor([[identity_key(p.target_name) in names for names in shown]
                                    for p in pairs]))
+
+
+def pair_batches(generator: Union[SceneGenerator, 'MixedGenerator'], seed: int, count: int,
+                 present: bool, device: torch.device, change: SceneChange = SceneChange(),
+                 batch_size: int = 50) -> Iterator[Batch]:
+    """Yield pairs 0..count-1 of stream ``seed`` as Batches of ``batch_size``, on ``device``."""
+    for first in range(0, count, batch_size):
+        yield collate([generator.pair(seed, index, present, change)
+                       for index in range(first, min(first + batch_size, count))]).to(device)
 
 
 def is_present(index: int, absent_every: int) -> bool:

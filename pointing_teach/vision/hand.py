@@ -36,7 +36,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import torch
 
-from pointing_teach.vision.data import collate, font_generator, TEST_SEED, VALIDATION_SEED
+from pointing_teach.vision.data import font_generator, pair_batches, TEST_SEED, VALIDATION_SEED
 from pointing_teach.vision.devices import model_device
 from pointing_teach.vision.scenes import SceneGenerator
 from pointing_teach.vision.views import teach_views
@@ -57,12 +57,9 @@ def hand_scores(net: torch.nn.Module, generator: SceneGenerator, seed: int, samp
     same kind of table without one.
     """
     with_hand, without = [], []
-    device = model_device(net)
     with torch.inference_mode():
-        for first in range(0, samples, batch_size):
-            batch = collate([generator.pair(seed, index, True)
-                             for index in range(first, min(first + batch_size, samples))]
-                            ).to(device)
+        for batch in pair_batches(generator, seed, samples, True, model_device(net),
+                                  batch_size=batch_size):
             with_hand.append(teach_views(net, batch.exemplar, views)['hand_peak'].cpu().numpy())
             without.append(teach_views(net, batch.search, views)['hand_peak'].cpu().numpy())
     return np.concatenate(with_hand), np.concatenate(without)

@@ -75,7 +75,7 @@ from pointing_teach.vision.conditions import (CameraChanges, conditions, scene_c
                                               TrainingChanges)
 from pointing_teach.vision.data import (add_own_image_arguments, Batch, collate, font_generator,
                                         is_present, MixedGenerator, own_generator, own_images,
-                                        OwnImages, SCORER_SEED, VALIDATION_SEED)
+                                        OwnImages, pair_batches, SCORER_SEED, VALIDATION_SEED)
 from pointing_teach.vision.devices import DEFAULT_DEVICE, describe, DEVICE_CHOICES, model_device
 from pointing_teach.vision.distributed import backend, mean_over_ranks, Ranks
 from pointing_teach.vision.distributed import start as start_ranks, stop as stop_ranks
@@ -624,12 +624,9 @@ def presence_scores(model: torch.nn.Module, generator: SceneGenerator, seed: int
                     batch_size: int = 50) -> np.ndarray:
     """Return (samples,) presence confidences of the finder on fresh pairs of ``seed``."""
     scores = []
-    device = model_device(model)
     with torch.inference_mode():
-        for first in range(0, samples, batch_size):
-            batch = collate([generator.pair(seed, i, present)
-                             for i in range(first, min(first + batch_size, samples))]
-                            ).to(device)
+        for batch in pair_batches(generator, seed, samples, present, model_device(model),
+                                  batch_size=batch_size):
             _, found = teach_then_find(model, batch.exemplar, batch.search, views, rule)
             scores.append(found['presence'].cpu().numpy())
     return np.concatenate(scores)
@@ -668,11 +665,9 @@ def candidate_answers(model: torch.nn.Module, generator: Union[SceneGenerator, M
     Also (N,) which candidate is the target (IoU >= 0.5 with its box), K where none is.
     """
     evidence, answers = [], []
-    device = model_device(model)
     with torch.inference_mode():
-        for first in range(0, count, batch_size):
-            batch = collate([generator.pair(SCORER_SEED, i, present, change)
-                             for i in range(first, min(first + batch_size, count))]).to(device)
+        for batch in pair_batches(generator, SCORER_SEED, count, present, model_device(model),
+                                  change, batch_size):
             taught = teach_views(model, batch.exemplar, views, rule)
             search = search_views(model, batch.search, taught, views, rule)
             points, found = candidates(batch.search, taught, rule, search)
