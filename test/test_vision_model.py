@@ -199,6 +199,9 @@ def test_a_file_with_rules_for_several_turns_loads_the_one_asked_for(tmp_path) -
     with pytest.raises(WeightsError, match=r'no finder rule for 5 turns \(it has 1, 12\): '
                                            r'calibrate one with train --calibrate'):
         load_weights(path, turns=5)
+    with pytest.raises(WeightsError, match=r'turns must be at least 1 \(1: the object as taught '
+                                           r'only\), not 0'):
+        load_weights(path, turns=0)
     with pytest.raises(ValueError, match='one rule per number of turns'):
         save_weights(path, build_model(TINY), SceneConfig(), 0.42, {},
                      other_rules=[rule_record(1, FinderRule(), 0.3)])

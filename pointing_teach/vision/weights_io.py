@@ -81,7 +81,8 @@ def _read(path: str) -> Dict[str, Any]:
     try:
         stored = torch.load(path, map_location='cpu', weights_only=True)
     except Exception as error:  # pickle, zip or torch errors all mean "not our file"
-        raise WeightsError('%s is not a weights file of this package (%s)' % (path, error))
+        raise WeightsError('%s is not a weights file of this package: torch cannot read it (%s)'
+                           % (path, error))
     if not isinstance(stored, dict) or stored.get('format') != FORMAT:
         raise WeightsError('%s has format %r, this code reads format %d: train it again with '
                            'this version (train) or use the shipped weights'
@@ -174,6 +175,9 @@ def load_weights(path: Optional[str] = None, expected: Optional[ModelConfig] = N
     for name, value in dataclasses.asdict(FinderRule()).items():
         info.setdefault(name, value)
     info['sha256'] = file_sha256(path)
+    if turns is not None and turns < 1:
+        raise WeightsError('turns must be at least 1 (1: the object as taught only), not %d'
+                           % turns)
     if turns is not None and turns != info['turns']:
         chosen = [other for other in info.get('other_rules', []) if other['turns'] == turns]
         if not chosen:
