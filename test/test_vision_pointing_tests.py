@@ -73,9 +73,9 @@ def test_limits_out_of_range_are_refused_and_nothing_written(tmp_path, most, rea
 
 def test_the_shipped_weights_carry_the_limits_chosen_on_the_training_split():
     model = PointingModel.load(precision='float32')
-    assert (model.max_attention_elsewhere, model.hand_reach_px) == (0.45, (30.0, 100.0))
+    assert (model.max_attention_elsewhere, model.hand_reach_px) == (0.4, (30.0, 100.0))
     _, info = load_weights()
-    assert 'training split' in info['metrics']['pointing_tests']['chosen_on']
+    assert 'choose-pointing-tests, train split' in info['metrics']['pointing_tests']['chosen_on']
 
 
 def test_the_limits_are_chosen_from_the_quantiles_of_teaches_on_the_target_rounded_out():
