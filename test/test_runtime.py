@@ -286,6 +286,7 @@ def test_a_half_built_rclpy_future_is_collected_quietly_and_other_errors_still_s
     shown = []
     previous = sys.unraisablehook
     sys.unraisablehook = quiet_half_built_futures(shown.append)
+    assert quiet_half_built_futures(sys.unraisablehook) is sys.unraisablehook  # never stacked
     try:
         half_built = Task.__new__(Task)
         del half_built

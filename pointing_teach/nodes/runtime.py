@@ -258,8 +258,12 @@ def quiet_half_built_futures(previous: Callable[[Any], None]) -> Callable[[Any],
     but the half-built Task's ``__del__`` raises AttributeError when it is collected, and
     Python prints that as a traceback ("Exception ignored in: <function Future.__del__>"; the
     camera's SIGUSR1-then-SIGINT test met it once in CI). Every other unraisable exception
-    still reaches ``previous``.
+    still reaches ``previous``. A ``previous`` that is already such a hook is returned as it
+    is, so that a process calling :func:`run_nodes` again does not stack them.
     """
+    if getattr(previous, 'quiets_half_built_futures', False):
+        return previous
+
     def hook(unraisable: Any) -> None:
         where = unraisable.object
         if isinstance(unraisable.exc_value, AttributeError) and \
@@ -267,6 +271,7 @@ def quiet_half_built_futures(previous: Callable[[Any], None]) -> Callable[[Any],
                 getattr(where, '__name__', None) == '__del__':
             return
         previous(unraisable)
+    hook.quiets_half_built_futures = True
     return hook
 
 
