@@ -827,8 +827,8 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='fit a learned score of the candidates for each rule with turns '
                              'or sizes, on PAIRS training pairs of every robustness condition '
                              'and %d times as many randomly changed ones, and place its '
-                             'threshold there (about 15 min with 12 turns and 100; default 0: '
-                             'the weighted sum, its threshold calibrated as above)'
+                             'threshold there (about 3 min with 12 turns and 100 on 2 cores; '
+                             'default 0: the weighted sum, its threshold calibrated as above)'
                              % CHANGED_SCORER_PAIRS)
     parser.add_argument('--curriculum', type=int, nargs=2, metavar=('NONE_UNTIL', 'ONE_UNTIL'),
                         help='steps with no / one exemplar distractor (default %d %d, 0 0 with '
