@@ -145,6 +145,16 @@ def test_the_exit_status_asks_for_a_share_of_the_rounds_picked():
     assert not demo.succeeded(summary(9), 1.0) and demo.succeeded(summary(0), 0.0)
 
 
+def test_the_pick_error_is_of_the_picks_of_the_taught_object_and_a_wrong_pick_counts_apart():
+    rounds = [demo.Round(0, 'apple', True, True, True, position_error_mm=1.0, picked='apple'),
+              demo.Round(1, 'pear', True, True, True, position_error_mm=3.0, picked='pear'),
+              demo.Round(2, 'fig', True, True, False, position_error_mm=120.0, picked='lime'),
+              demo.Round(3, 'kiwi', True, False)]
+    summary = demo.summarize(rounds, 'calibrated')
+    assert summary['position_error_mm'] == {'median': 2.0, 'p95': 2.9, 'max': 3.0}
+    assert (summary['picked_right'], summary['picked_wrong'], summary['not_found']) == (2, 1, 1)
+
+
 def test_a_min_success_outside_zero_to_one_is_refused(capsys):
     with pytest.raises(SystemExit) as exit_info:
         demo.main(['--min-success', '95'])

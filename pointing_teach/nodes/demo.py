@@ -397,7 +397,8 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
         'calibration': calibration,
         'teach_pixel_error': _stats(column('teach_pixel_error')),
         'find_pixel_error': _stats(column('find_pixel_error')),
-        'position_error_mm': _stats(column('position_error_mm')),
+        # How well the arm picks what it was sent for; a wrong pick counts in picked_wrong.
+        'position_error_mm': _stats([r.position_error_mm for r in rounds if r.picked_right]),
         'latency_s': {name: _stats(column(name + '_s')) for name in ('teach', 'find', 'pick')},
         'track_hz': _stats(column('track_hz')),
     }
@@ -506,8 +507,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     summary = report['summary']
     print('picked the taught object in %d of %d rounds (%.0f%%; %d on the first pointing, the '
-          'hand pointed again in %d), a wrong one in %d, "not here" in %d; pick position error '
-          'median %.1f mm, max %.1f mm; teach %.2f s, find %.2f s median over ROS' % (
+          'hand pointed again in %d), a wrong one in %d, "not here" in %d; position error of '
+          'those picks median %.1f mm, max %.1f mm; teach %.2f s, find %.2f s median over ROS' % (
               summary['picked_right'], summary['rounds'], 100 * summary['success_rate'],
               summary['picked_right_first_pointing'], summary['pointed_again'],
               summary['picked_wrong'], summary['not_found'],
