@@ -28,7 +28,7 @@ from pointing_teach.vision.assets import AssetError, load_backdrop_folder
 from pointing_teach.vision.data import MixedGenerator, own_generator, OwnImages, VALIDATION_SEED
 from pointing_teach.vision.inference import PointingModel
 from pointing_teach.vision.model import build_model
-from pointing_teach.vision.scenes import photo_backdrop, SceneConfig
+from pointing_teach.vision.scenes import photo_backdrop, Recolouring, SceneConfig
 from pointing_teach.vision.train import train, TrainConfig
 from pointing_teach.vision.weights_io import save_weights
 
@@ -189,3 +189,27 @@ def test_thresholds_are_calibrated_on_the_pairs_named(tmp_path, capsys) -> None:
                          '  it has no pointing tests yet: benchmark tables --weights %s '
                          '--rounds 600 --seed 7 --choose-pointing-tests --write adds them'
                          % weights]
+
+
+def test_a_learned_score_is_fitted_on_the_mix_too(tmp_path) -> None:
+    # The robustness rows at the hand's extremes are variants of the mix (they crashed on it).
+    own = own_folders(tmp_path)
+    source = str(tmp_path / 'source.pt')
+    torch.manual_seed(0)
+    save_weights(source, build_model(TINY).eval(), SceneConfig(), 0.5, {}, views=1)
+    out = tmp_path / 'scored'
+    assert train_cli.main(['--calibrate', source, '--out', str(out), '--views', '1',
+                           '--turns', '4', '--other-turns', '--scorer-pairs', '1',
+                           '--calibration-pairs', '4', '--threads', '1', '--objects',
+                           own.objects, '--own-share', '0.5']) == 0
+    scored = PointingModel.load(str(out / 'weights.pt'))
+    assert scored.metrics['scorer_fits'][0].startswith('learned score for 4 turns')
+    assert scored.metrics['threshold_calibration'].startswith(
+        'train split, own images mixed in, seed')
+
+
+def test_a_mix_of_generators_drawing_other_looks_is_refused(tmp_path) -> None:
+    base = easy_generator()
+    own = own_generator(own_folders(tmp_path), 'train', base.config)
+    with pytest.raises(ValueError, match='same scenes and looks'):
+        MixedGenerator(base.variant(base.config, Recolouring()), own, 0.5)

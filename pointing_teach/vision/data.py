@@ -181,7 +181,7 @@ class MixedGenerator:
 
     Which one draws pair (seed, index) is itself drawn from its own stream, so every pair is
     as reproducible as a single generator's. Offers what training asks of a generator:
-    ``config``, ``pair`` and ``variant``.
+    ``config``, ``recolouring``, ``pair`` and ``variant``.
     """
 
     def __init__(self, base: SceneGenerator, own: SceneGenerator, share: float) -> None:
@@ -189,10 +189,10 @@ class MixedGenerator:
         if not 0.0 <= share <= 1.0:
             raise ValueError('the share of own images (--own-share) must lie in [0, 1], not %r'
                              % share)
-        if own.config != base.config:
-            raise ValueError('the generators of a mix must draw the same scenes')
+        if own.config != base.config or own.recolouring != base.recolouring:
+            raise ValueError('the generators of a mix must draw the same scenes and looks')
         self.base, self.own, self.share = base, own, share
-        self.config = base.config
+        self.config, self.recolouring = base.config, base.recolouring
 
     def pair(self, seed: int, index: int, present: bool = True,
              change: SceneChange = SceneChange()) -> ScenePair:
