@@ -62,3 +62,30 @@ def test_the_shipped_list_is_the_one_read_by_default() -> None:
     rows = list(emoji_styles.split_rows('test'))
     assert len(rows) == 879
     assert all(split_codes and name for split_codes, _, name in rows)
+
+
+def test_novel_objects_share_no_code_point_with_the_lists_and_are_objects(tmp_path) -> None:
+    rows = tmp_path / 'objects.tsv'
+    rows.write_text(ROWS, encoding='utf-8')
+    hands = tmp_path / 'hands.tsv'
+    hands.write_text('# split\tcode points\tdirection_deg\tname\n'
+                     'train\tU+1F449\t0.0\twhite right pointing backhand index\n',
+                     encoding='utf-8')
+    images = tmp_path / 'set'
+    images.mkdir()
+    # Listed: a training object, a skin tone of a test one, a hand; a sequence built of a
+    # listed code point (a newer variant) and a keycap of the listed one's U+20E3. Refused by
+    # the font's rules: a flag, and a drawing too small to point at. New: two outside Unicode.
+    for stem in ('1f436', '1f44d-1f3fc', '1f449', '1f436-200d-e003', '0023-fe0f-20e3',
+                 '1f1e9-1f1ea', 'e000', 'E001'):
+        write_sprite(images / (stem + '.png'))
+    tiny = np.zeros((64, 64, 4), np.uint8)
+    tiny[30:34, 30:34] = 255
+    assert cv2.imwrite(str(images / 'e002.png'), tiny)
+    out = tmp_path / 'out'
+    written = emoji_styles.build_novel(str(images), str(out), str(rows), str(hands))
+    assert emoji_styles.listed_code_points(str(rows), str(hands)) == {
+        0x2A, 0x20E3, 0x1F44D, 0x1F436, 0x1F449}
+    assert written == ['U+E000 u+e000.png', 'U+E001 u+e001.png']
+    assert sorted(path.name for path in out.iterdir()) == written
+    assert len(load_object_folder(str(out))) == 2

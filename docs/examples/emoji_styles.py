@@ -23,6 +23,12 @@ is named as the font's sprite is (``U+1F436 dog face.png``), so the skin-tone va
 identity group as they do in the font's split. SVG files are rasterised by librsvg's
 ``rsvg-convert`` (Debian's librsvg2-bin).
 
+``--split novel`` writes instead the set's drawings that share no code point with an object of
+either split or a hand, and that the font's rules would take as objects (OpenMoji's extras: logos,
+animals and symbols outside Unicode): objects the network never trained on and the test split
+does not hold, to check a network on new objects without the test split or to train on more
+identities (docs/vision.md, "Training for robustness", the fifth run).
+
     npm pack emoji-datasource-twitter@16.0.0 && tar xzf emoji-datasource-twitter-16.0.0.tgz
     .venv/bin/python docs/examples/emoji_styles.py package/img/twitter/64 twemoji_test
     .venv/bin/evaluate --objects twemoji_test --precision float32
@@ -33,10 +39,12 @@ import os
 import shutil
 import subprocess
 import sys
-from typing import Dict, Iterator, List, Tuple
+from typing import Dict, Iterator, List, Set, Tuple
 
-ROWS = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir,
-                    'pointing_teach', 'vision', 'assets', 'objects.tsv')
+from pointing_teach.vision.assets import (codepoints_text, HANDS_FILE, OBJECTS_FILE,
+                                          parse_codepoints, read_list)
+from pointing_teach.vision.freeze_assets import describe, IGNORED, is_object, TONES
+
 VARIATION_SELECTOR = 0xFE0F
 SUFFIXES = ('.png', '.svg')
 SVG_PX = 72
@@ -47,7 +55,8 @@ def sequence_key(codes: Tuple[int, ...]) -> Tuple[int, ...]:
     return tuple(code for code in codes if code != VARIATION_SELECTOR)
 
 
-def split_rows(split: str, rows_path: str = ROWS) -> Iterator[Tuple[Tuple[int, ...], str, str]]:
+def split_rows(split: str, rows_path: str = OBJECTS_FILE
+               ) -> Iterator[Tuple[Tuple[int, ...], str, str]]:
     """Yield (code points, code point text, name) of the objects of ``split``."""
     with open(rows_path, encoding='utf-8') as stream:
         for line in stream:
@@ -82,7 +91,7 @@ def write_png(source: str, target: str) -> None:
                    check=True, timeout=60)
 
 
-def build(images: str, out: str, split: str = 'test', rows_path: str = ROWS) -> List[str]:
+def build(images: str, out: str, split: str = 'test', rows_path: str = OBJECTS_FILE) -> List[str]:
     """Write the split's objects that ``images`` draws to ``out``; return the names written."""
     files = image_set(images)
     os.makedirs(out, exist_ok=True)
@@ -97,13 +106,51 @@ def build(images: str, out: str, split: str = 'test', rows_path: str = ROWS) -> 
     return written
 
 
+def listed_code_points(rows_path: str = OBJECTS_FILE, hands_path: str = HANDS_FILE
+                       ) -> Set[int]:
+    """Return the code points of every object, in either split, and of every hand.
+
+    Joiners, skin tones and U+FE0F aside: they belong to no identity alone.
+    """
+    return {code for path in (rows_path, hands_path) for row in read_list(path)
+            for code in parse_codepoints(row[1])} - set(TONES) - IGNORED
+
+
+def build_novel(images: str, out: str, rows_path: str = OBJECTS_FILE,
+                hands_path: str = HANDS_FILE) -> List[str]:
+    """Write the objects ``images`` draws that share no code point with the lists' ones.
+
+    A newer sequence built of listed code points (a runner facing right, a family in skin
+    tones) is a variant of a listed identity, maybe of the test split's, so it is left out.
+    Return the names written.
+    """
+    listed = listed_code_points(rows_path, hands_path)
+    os.makedirs(out, exist_ok=True)
+    written = []
+    for codes, source in sorted(image_set(images).items()):
+        if listed & set(codes):
+            continue
+        target = '%s %s.png' % (codepoints_text(codes), describe(codes).replace(os.sep, ' '))
+        path = os.path.join(out, target)
+        write_png(source, path)
+        with open(path, 'rb') as stream:
+            usable = is_object(codes, stream.read())
+        if usable:
+            written.append(target)
+        else:
+            os.remove(path)  # a flag, a finger, a letter or a drawing too small to point at
+    return written
+
+
 def main() -> int:
     """Build one folder; say how many of the split's objects the image set draws."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('images', help='folder of PNG or SVG files named by code points')
     parser.add_argument('out', help='the object folder to write')
-    parser.add_argument('--split', choices=('train', 'test'), default='test',
-                        help="the font's split whose identities to draw (default %(default)s)")
+    parser.add_argument('--split', choices=('train', 'test', 'novel'), default='test',
+                        help="the font's split whose identities to draw, or 'novel': objects "
+                             "made of code points the font's lists do not have (default "
+                             '%(default)s)')
     args = parser.parse_args()
     if not os.path.isdir(args.images):
         sys.stderr.write('emoji_styles: error: %s is not a folder\n' % args.images)
@@ -113,6 +160,11 @@ def main() -> int:
         sys.stderr.write('emoji_styles: error: the set is SVG; install librsvg2-bin for '
                          'rsvg-convert\n')
         return 1
+    if args.split == 'novel':
+        written = build_novel(args.images, args.out)
+        print("%s: %d objects made of code points the font's lists do not have"
+              % (args.out, len(written)))
+        return 0 if written else 1
     total = sum(1 for _ in split_rows(args.split))
     written = build(args.images, args.out, args.split)
     print('%s: %d of the %d %s objects' % (args.out, len(written), total, args.split))
