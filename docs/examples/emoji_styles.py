@@ -24,10 +24,11 @@ identity group as they do in the font's split. SVG files are rasterised by librs
 ``rsvg-convert`` (Debian's librsvg2-bin).
 
 ``--split novel`` writes instead the set's drawings that share no code point with an object of
-either split or a hand, and that the font's rules would take as objects (OpenMoji's extras: logos,
-animals and symbols outside Unicode): objects the network never trained on and the test split
-does not hold, to check a network on new objects without the test split or to train on more
-identities (docs/vision.md, "Training for robustness", the fifth run).
+either split or a hand, and that the font's rules would take as objects (OpenMoji 17 gives 435:
+its own extras, logos, animals and symbols outside Unicode, and the newest emoji, which the
+font does not draw): objects the network never trained on and the test split does not hold,
+to check a network on new objects without the test split (docs/vision.md, "Training for
+robustness", after the fourth run).
 
     npm pack emoji-datasource-twitter@16.0.0 && tar xzf emoji-datasource-twitter-16.0.0.tgz
     .venv/bin/python docs/examples/emoji_styles.py package/img/twitter/64 twemoji_test
