@@ -59,13 +59,9 @@ def sequence_key(codes: Tuple[int, ...]) -> Tuple[int, ...]:
 def split_rows(split: str, rows_path: str = OBJECTS_FILE
                ) -> Iterator[Tuple[Tuple[int, ...], str, str]]:
     """Yield (code points, code point text, name) of the objects of ``split``."""
-    with open(rows_path, encoding='utf-8') as stream:
-        for line in stream:
-            if line.startswith('#') or not line.strip():
-                continue
-            row_split, text, name = line.rstrip('\n').split('\t')
-            if row_split == split:
-                yield tuple(int(part[2:], 16) for part in text.split()), text, name
+    for row_split, text, name in read_list(rows_path):
+        if row_split == split:
+            yield parse_codepoints(text), text, name
 
 
 def image_set(folder: str) -> Dict[Tuple[int, ...], str]:
