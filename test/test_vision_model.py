@@ -232,6 +232,18 @@ def test_precision_auto_follows_the_cpu_and_unknown_ones_are_refused(tmp_path) -
         load_weights(path, precision='half')
 
 
+@pytest.mark.parametrize('variable', ['ONEDNN_MAX_CPU_ISA', 'DNNL_MAX_CPU_ISA'])
+def test_auto_takes_float32_where_onednn_is_capped_below_bfloat16(
+        tmp_path, monkeypatch, variable) -> None:
+    path = str(tmp_path / 'w.pt')
+    save_weights(path, build_model(TINY), SceneConfig(), 0.5, {})
+    monkeypatch.setenv(variable, 'avx2')
+    assert not native_bfloat16()
+    assert load_weights(path)[1]['precision'] == 'float32'
+    # Asked for, bfloat16 is still given: the cap only changes what 'auto' takes.
+    assert load_weights(path, precision='bfloat16')[1]['precision'] == 'bfloat16'
+
+
 def test_mismatched_or_foreign_weights_are_refused(tmp_path) -> None:
     path = str(tmp_path / 'w.pt')
     save_weights(path, build_model(TINY), SceneConfig(), 0.5, {})

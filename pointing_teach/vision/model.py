@@ -28,6 +28,7 @@ the hand's orientation p_o (B, K) = sum_c p_h(c) p_o(. | c).
 """
 
 import math
+import os
 from dataclasses import asdict, dataclass
 from typing import Dict, Optional, Tuple
 
@@ -138,11 +139,22 @@ class Backbone(nn.Module):
             return self.layers(normalised).float()
 
 
-def native_bfloat16() -> bool:
-    """Whether this CPU computes bfloat16 natively (AMX or AVX512-BF16).
+# oneDNN's instruction sets (its dnnl_cpu_isa_t) that hold no bfloat16 arithmetic: capped to
+# one of them by ONEDNN_MAX_CPU_ISA, its convolutions emulate bfloat16, slower than float32.
+ISAS_WITHOUT_BFLOAT16 = frozenset(
+    ('SSE41', 'AVX', 'AVX2', 'AVX2_VNNI', 'AVX512_CORE', 'AVX512_CORE_VNNI'))
 
-    torch has no public test of it; its private probes are used where they exist.
+
+def native_bfloat16() -> bool:
+    """Whether this CPU computes bfloat16 natively (AMX or AVX512-BF16) for torch's convolutions.
+
+    torch has no public test of it; its private probes are used where they exist. A CPU that
+    has it but whose oneDNN is capped below it (``ONEDNN_MAX_CPU_ISA=AVX2``, as the README's
+    speed figures for AVX2-only CPUs are taken) does not.
     """
+    capped = (os.environ.get('ONEDNN_MAX_CPU_ISA') or os.environ.get('DNNL_MAX_CPU_ISA') or '')
+    if capped.strip().upper() in ISAS_WITHOUT_BFLOAT16:
+        return False
     probes = ('_is_amx_tile_supported', '_is_avx512_bf16_supported')
     return any(getattr(torch.cpu, name, lambda: False)() for name in probes)
 
