@@ -60,8 +60,9 @@ def test_track_ros_has_the_finder_process_track_from_the_find_over_ros(tmp_path)
 
 
 def test_track_cell_tracks_in_the_cell_of_processes_and_names_them(tmp_path):
-    out = _benchmark('track-cell', '--seconds', '2', cwd=tmp_path)
-    assert out.startswith('cell one process a node, realistic world')
+    out = _benchmark('track-cell', '--seconds', '2', '--precision', 'float32', cwd=tmp_path)
+    assert out.startswith('cell one process a node, realistic world, finder threads '
+                          "torch's choice, precision float32")
     for line in (out.split('object still, 2 s: ')[1].splitlines()[0],
                  out.split('while the arm picks it, ')[1].split(': ')[1].splitlines()[0]):
         answers = float(line.split()[0])

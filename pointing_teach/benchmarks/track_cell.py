@@ -35,6 +35,7 @@ from typing import Callable, Dict, List, NamedTuple, Tuple
 
 from pointing_teach import executables
 from pointing_teach.benchmarks.timing import cpu_model, cpu_seconds
+from pointing_teach.vision.model import PRECISIONS
 
 DESCRIPTION = ("the simulated cell tracking at the camera's rate: object_pixel messages a "
                'second while the object lies still and while the arm picks it, and the CPU of '
@@ -69,6 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--threads', type=int, default=0,
                         help="the finder's torch threads (its threads parameter; 0: torch's "
                              'choice)')
+    parser.add_argument('--precision', choices=PRECISIONS, default='auto',
+                        help="the finder's precision parameter (default: %(default)s)")
 
 
 def _children(log_path: str, cell_pid: int) -> Dict[str, int]:
@@ -194,7 +197,8 @@ def run(args: argparse.Namespace) -> int:
     use_own_domain()
     command = executables.command('cell') + ['--no-console', '--world', 'realistic'] + (
         [] if args.one_process else ['--processes']) + [
-        '--ros-args', '-p', 'finder:threads:=%d' % args.threads]
+        '--ros-args', '-p', 'finder:threads:=%d' % args.threads,
+        '-p', 'finder:precision:=' + args.precision]
     with tempfile.TemporaryDirectory() as home:
         log_path = os.path.join(home, 'cell.log')
         with open(log_path, 'w') as log:
@@ -234,9 +238,10 @@ def run(args: argparse.Namespace) -> int:
             except subprocess.TimeoutExpired:
                 cell.kill()
                 cell.wait()
-    print('cell %s, realistic world, finder threads %s, %s, %d cores'
+    print('cell %s, realistic world, finder threads %s, precision %s, %s, %d cores'
           % ('in one process' if args.one_process else 'one process a node',
-             args.threads or "torch's choice", cpu_model(), os.cpu_count() or 0))
+             args.threads or "torch's choice", args.precision, cpu_model(),
+             os.cpu_count() or 0))
     print('object still, %.0f s: %s' % (
         args.seconds, _rate(figures.still_hz, figures.still_camera_hz)))
     print('while the arm picks it, %.1f s: %s' % (figures.pick_s, _rate(
