@@ -73,6 +73,9 @@ def test_realistic_rounds_report_the_turn_the_light_and_the_track_rate(tmp_path,
         assert -180 < r['yaw_change_deg'] <= 180
         assert 0.6 < r['light']['exposure'] < 1.4 and len(r['light']['white_balance']) == 3
         assert math.isfinite(r['track_hz']) == (r['pick_s'] > 0)
+        if r['pick_s'] > 0:  # one answer a frame at most, but for the few in flight
+            answers, frames = r['track_hz'] * r['pick_s'], r['camera_hz'] * r['pick_s']
+            assert 0 < answers <= frames + 3 and r['camera_hz'] > 5, r
         if not r['found']:
             assert r['picked'] is None
     # The realistic world's objects are shown at the trained scale: the teach is on the object.

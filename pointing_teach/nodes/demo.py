@@ -84,6 +84,7 @@ class Round:
     yaw_change_deg: float = math.nan
     light: Optional[Dict[str, object]] = None
     track_hz: float = math.nan
+    camera_hz: float = math.nan  # frames sim_cell published a second during the tracked pick
     pointings: int = 1  # the hand pointed this often: again after each refused teach
     note: str = ''
 
@@ -167,8 +168,8 @@ class Demo:
             ('finder/attention', Image))}
         # sim_cell sends each frame's camera_info, with its stamp, to the processes apart too.
         self._frame_stamps: Deque[Time] = collections.deque(maxlen=10)
-        self.client.create_subscription(CameraInfo, 'camera_info', lambda msg: (
-            self._frame_stamps.append(Time.from_msg(msg.header.stamp))), 10)
+        self._frames = 0
+        self.client.create_subscription(CameraInfo, 'camera_info', self._count_frame, 10)
         self._finder_parameters = AsyncParameterClient(self.client, 'finder')
         self._spinner = threading.Thread(target=spin_until_shutdown, args=(self.executor,),
                                          daemon=True)
@@ -180,6 +181,10 @@ class Demo:
         except (GroupError, ShutDown):
             self.close()
             raise
+
+    def _count_frame(self, msg: CameraInfo) -> None:
+        self._frame_stamps.append(Time.from_msg(msg.header.stamp))
+        self._frames += 1
 
     def _start_apart(self, name: str, parameters: List[Parameter]) -> None:
         """Start node ``name`` as a process of its own; return once its services answer."""
@@ -320,11 +325,13 @@ class Demo:
         if self.track:
             # The finder follows the object while the arm goes for it, once per frame.
             self.set_tracking(True)
-            tracked = self.topics['object_pixel'].count
+            tracked, frames = self.topics['object_pixel'].count, self._frames
         before = world.last_grasp
         response, result.pick_s = self.call('pick')
         if self.track:
             result.track_hz = (self.topics['object_pixel'].count - tracked) / result.pick_s
+            # The finder answers at most the camera's rate, which this process's load can lower.
+            result.camera_hz = (self._frames - frames) / result.pick_s
             self.set_tracking(False)
         # A pick the arm refused leaves the last round's grasp: it is not this round's.
         grasp = world.last_grasp
@@ -364,7 +371,7 @@ def _stats(values: List[float]) -> Dict[str, float]:
             'max': float(np.max(finite))}
 
 
-ROW = '%5s  %-34s  %6s %6s %6s  %8s %8s %8s  %7s %7s %7s  %5s %5s %5s'
+ROW = '%5s  %-34s  %6s %6s %6s  %8s %8s %8s  %7s %7s %7s  %5s %5s %5s %6s'
 
 
 def _print_row(r: Round) -> None:
@@ -376,7 +383,7 @@ def _print_row(r: Round) -> None:
                  fmt(r.teach_pixel_error), fmt(r.find_pixel_error), fmt(r.position_error_mm),
                  fmt(r.teach_s, 2), fmt(r.find_s, 2), fmt(r.pick_s, 1),
                  fmt(r.yaw_change_deg, 0), fmt(r.light['exposure'] if r.light else math.nan, 2),
-                 fmt(r.track_hz, 0))
+                 fmt(r.track_hz, 0), fmt(r.camera_hz, 0))
           + ('  ' + r.note if r.note else ''), flush=True)
 
 
@@ -401,6 +408,7 @@ def summarize(rounds: List[Round], calibration: str) -> Dict[str, object]:
         'position_error_mm': _stats([r.position_error_mm for r in rounds if r.picked_right]),
         'latency_s': {name: _stats(column(name + '_s')) for name in ('teach', 'find', 'pick')},
         'track_hz': _stats(column('track_hz')),
+        'camera_hz': _stats(column('camera_hz')),
     }
 
 
@@ -442,7 +450,8 @@ def run(args: argparse.Namespace, progress: Callable[[str], None] = print) -> Di
             calibration = demo.calibrate()
             progress(calibration)
             print(ROW % ('round', 'object', 'taught', 'found', 'picked', 'teach px', 'find px',
-                         'pick mm', 'teach s', 'find s', 'pick s', 'turn', 'light', 'track'))
+                         'pick mm', 'teach s', 'find s', 'pick s', 'turn', 'light', 'track',
+                         'camera'))
             rounds = []
             for index in range(1, args.rounds + 1):
                 rounds.append(demo.run_round(index))
@@ -468,7 +477,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help="the simulated world (sim_cell's world parameter, default %s)"
                              % DEFAULT_WORLD)
     parser.add_argument('--track', action='store_true',
-                        help='turn finder.track on while the arm picks; report its rate in Hz')
+                        help='turn finder.track on while the arm picks; report its rate and '
+                             "the camera's in Hz")
     parser.add_argument('--param', type=parse_parameter, action='append', default=[],
                         metavar='NODE:NAME:=VALUE',
                         help="set a node's parameter, over the world's (repeatable), as ros2 "
