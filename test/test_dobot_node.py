@@ -23,8 +23,10 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
 import pytest
+from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
@@ -205,11 +207,23 @@ def test_suction_and_clear_alarms_services(dobot, arm, peer, spin_until):
 
 def test_a_missing_port_is_reported_and_reconnected_when_it_appears(
         ros_context, executor, spin_until, link, peer):
+    # /rosout keeps its history for late subscribers (transient local), as ros2 launch's
+    # screen shows a node's log: the warning says the driver keeps trying.
+    log = []
+    peer.create_subscription(Log, '/rosout', log.append, QoSProfile(
+        depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     node = _start(ros_context, executor, link)
     diagnostics = _collect(peer, DiagnosticArray, '/diagnostics')
     assert spin_until(lambda: diagnostics, 10.0)
     status = diagnostics[-1].status[0]
     assert status.level == DiagnosticStatus.ERROR and 'not connected to' in status.message
+
+    def warned():
+        return [m.msg for m in log if m.name == 'dobot' and m.level == Log.WARN]
+    assert spin_until(warned, 10.0)
+    warnings = warned()
+    assert len(warnings) == 1 and warnings[0].startswith('cannot open %s' % link), warnings
+    assert warnings[0].endswith('; retrying every 0.2 s'), warnings
     # A call during one of the retries to open the port is answered 'busy (connecting)'.
     for _ in range(20):
         answer = _call(spin_until, peer, Trigger, 'home')

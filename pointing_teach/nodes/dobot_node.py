@@ -234,8 +234,9 @@ class DobotNode(GuardedNode):
     def _lost(self, error: Exception) -> None:
         """Remember why the arm is not usable; a connection error closes it for a reconnect."""
         if isinstance(error, DobotConnectionError) or not self._device.connected:
-            if str(error) != self._problem:
-                self.get_logger().warning(str(error))
+            if str(error) != self._problem:  # said once, not at every attempt
+                self.get_logger().warning('%s; retrying every %.1f s' % (
+                    error, self._value('reconnect_period_s')))
             self._problem = str(error)
             self._alarms = []  # unknown until the arm answers again
             self._device.close()
