@@ -165,6 +165,25 @@ def test_suction_picks_carries_and_drops_the_object_under_the_cup(sprites):
     assert change_at(old_pixel) < 1
 
 
+def test_each_frame_is_the_one_a_world_rendering_only_then_draws(sprites):
+    # The table with its lying objects is kept between frames, so each change must redraw it.
+    def pick(world):
+        x, y = world.position_mm(world.target)
+        assert world.on_suction_change(True, (x, y, TABLE_Z + 2.0, 0.0)) == world.target
+
+    steps = [lambda world: world.point_at(), lambda world: world.shuffle(), pick,
+             lambda world: world.set_tool_pose((230.0, -120.0, 30.0, 0.0)),
+             lambda world: world.on_suction_change(False, (230.0, -120.0, TABLE_Z, 0.0)),
+             lambda world: world.shuffle()]
+    watched = SimWorld(*sprites, seed=9, noise_sigma=0.0)
+    for done, step in enumerate(steps, 1):
+        step(watched)
+        fresh = SimWorld(*sprites, seed=9, noise_sigma=0.0)
+        for earlier in steps[:done]:
+            earlier(fresh)
+        assert np.array_equal(watched.render(), fresh.render()), done
+
+
 def test_suction_away_from_objects_or_above_the_table_picks_nothing(world):
     name = world.names()[0]
     x, y = world.position_mm(name)

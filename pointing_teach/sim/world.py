@@ -240,6 +240,9 @@ class SimWorld:
                                                 dataclasses.replace(scene, image_size=camera.size))
         canvas = (camera.size[0] + 2 * self._pad[0], camera.size[1] + 2 * self._pad[1])
         self._table = scenes.backdrop(np.random.default_rng([seed, 2]), canvas)
+        self._still_key: Optional[list] = None  # what _still_image shows lying on the table
+        self._still_image = self._table
+        self._still_sprites: List[Sprite] = []
         self._lock = threading.RLock()
         self._objects: List[_Object] = []
         self._hand: Optional[HandState] = None
@@ -629,9 +632,7 @@ class SimWorld:
         if self.tool_pose_source is not None:
             self.set_tool_pose(self.tool_pose_source())
         with self._lock:
-            image = self._table.copy()
-            for obj in self._on_table():
-                self._paste(image, obj)
+            image = self._still_table()
             if self._board_shown:
                 self._draw_board(image)
             if self._hand is not None:
@@ -651,6 +652,22 @@ class SimWorld:
                               self._noise.draw(self._noise_rng))
             noise = self._noise_rng.normal(0.0, self.noise_sigma, image.shape)
         return np.clip(image + noise, 0, 255).astype(np.uint8)
+
+    def _still_table(self) -> np.ndarray:
+        """Return a copy of the table with the objects lying on it.
+
+        They lie still between shuffles, and pasting them is a third of a frame's work: they
+        are pasted again only when one of them was moved, turned, taken or put back.
+        """
+        lying = self._on_table()
+        # The sprites are kept beside the key, so that no id in it is reused meanwhile.
+        key = [(id(obj.sprite), tuple(obj.xy), obj.size_mm, obj.yaw_deg) for obj in lying]
+        if key != self._still_key:
+            self._still_image = self._table.copy()
+            for obj in lying:
+                self._paste(self._still_image, obj)
+            self._still_key, self._still_sprites = key, [obj.sprite for obj in lying]
+        return self._still_image.copy()
 
     def _canvas(self, pixel: Sequence[float]) -> np.ndarray:
         """Return where an ideal pinhole pixel lies on the (padded) canvas."""
