@@ -247,13 +247,16 @@ def test_cell_processes_respawn_starts_a_node_that_died_again(tmp_path, ros_cont
         assert len(again) == 1 and again[0].startswith('cell: finder ended (signal SIGKILL) after')
         second = int(again[0].split('(pid ')[1].rstrip(')'))
         assert second != first and os.path.exists('/proc/%d' % second)
-        # The new finder answers: a request sent before it is discovered is lost, so ask again.
-        deadline, answer = time.monotonic() + 90.0, None
-        while answer is None:
-            assert time.monotonic() < deadline, 'the started-again finder never answered'
-            future = find.call_async(Trigger.Request())
-            if spin_until(future.done, 5.0):
-                answer = future.result()
+        # The new finder answers: a request sent before it is discovered is lost, so ask again;
+        # on a loaded machine an answer may come after the next request went, and counts too.
+        deadline, futures = time.monotonic() + 120.0, []
+        while not any(future.done() for future in futures):
+            assert time.monotonic() < deadline, (
+                'the started-again finder answered none of %d requests in 120 s:\n%s' % (
+                    len(futures), log.read_text()[-3000:]))
+            futures.append(find.call_async(Trigger.Request()))
+            spin_until(lambda: any(future.done() for future in futures), 5.0)
+        answer = next(future for future in futures if future.done()).result()
         assert 'no object has been taught yet' in answer.message
     finally:
         cell.send_signal(signal.SIGINT)
