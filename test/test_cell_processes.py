@@ -135,12 +135,23 @@ def test_teach_find_pick_across_processes(processes, ros_context, executor, spin
     assert spin_until(lambda: user.count_publishers('object_pixel') and user.count_publishers(
         'object_position'), 60.0), 'the finder or the calibration node never met this test'
     fresh_frames()
-    found = service('find_object')
-    assert found.success and found.message.startswith('object-1: found at pixel'), found.message
+
+    def position_of_last_pixel() -> bool:
+        return bool(pixels) and any(
+            position.header.stamp == pixels[-1].header.stamp for position in positions)
+
     # The pick goes to the newest object_position the dobot node holds: the one calibration
-    # made of this find's pixel (same header), sent to the dobot node as to this test.
-    assert spin_until(lambda: pixels and any(
-        position.header.stamp == pixels[-1].header.stamp for position in positions), 30.0), (
+    # made of this find's pixel (same header), sent to the dobot node as to this test. Once, run
+    # after the tests before it, no object_position came in 30 s for the pixel this test got:
+    # the calibration node and the finder (or this test) had not yet met. The dobot would refuse
+    # the pick as stale and a user would find again; so does this test, up to three times.
+    for _ in range(3):
+        found = service('find_object')
+        assert found.success and found.message.startswith('object-1: found at pixel'), (
+            found.message)
+        if spin_until(position_of_last_pixel, 20.0):
+            break
+    assert position_of_last_pixel(), (
         'the found pixel never became an object_position: object_pixel stamps %s, '
         'object_position stamps %s' % ([str(p.header.stamp) for p in pixels],
                                        [str(p.header.stamp) for p in positions]))
