@@ -21,7 +21,8 @@ signal). Then it stops the others: each gets SIGINT, as Ctrl-C gives a node, and
 runs after ``stop_timeout_s`` is killed. A child that ends by itself is reported with its exit
 status, and the group's status is that child's. A child started with ``respawn``, as launch's
 ``respawn=True``, is started again instead, if it had run ``respawn_after_s`` (a node that
-fails as it starts would fail again at once). Every wait is bounded.
+fails as it starts would fail again at once), ``respawn_delay_s`` later, as launch's
+``respawn_delay``. Every wait is bounded.
 """
 
 import dataclasses
@@ -52,19 +53,23 @@ class Child:
     respawn: bool = False
     started_at: float = dataclasses.field(default_factory=time.monotonic)
     respawns: int = 0
+    restart_at: Optional[float] = None  # set while it waits to be started again
 
 
 class ProcessGroup:
     """Children that live and end together; use as a context manager, which stops them."""
 
     def __init__(self, stop_timeout_s: float = 20.0,
-                 report: Callable[[str], None] = print, respawn_after_s: float = 10.0) -> None:
+                 report: Callable[[str], None] = print, respawn_after_s: float = 10.0,
+                 respawn_delay_s: float = 0.0) -> None:
         """Stop children within ``stop_timeout_s``; ``report`` gets a line per start and end.
 
-        A respawning child is started again only if it had run ``respawn_after_s``.
+        A respawning child is started again only if it had run ``respawn_after_s``, and
+        ``respawn_delay_s`` after it ended.
         """
         self.stop_timeout_s = float(stop_timeout_s)
         self.respawn_after_s = float(respawn_after_s)
+        self.respawn_delay_s = float(respawn_delay_s)
         self.children: List[Child] = []
         self._report = report
         self._stop_requested = threading.Event()
@@ -93,8 +98,9 @@ class ProcessGroup:
         return self._stop_requested.is_set()
 
     def ended(self) -> Optional[Child]:
-        """Return the first child that has ended, or None while all run."""
-        return next((c for c in self.children if c.process.poll() is not None), None)
+        """Return the first child that has ended, or None while all run or wait to."""
+        return next((c for c in self.children
+                     if c.restart_at is None and c.process.poll() is not None), None)
 
     def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str) -> bool:
         """Wait until ``condition()`` holds; False if a stop was requested first.
@@ -124,8 +130,9 @@ class ProcessGroup:
         """
         ended = None
         while ended is None and not self.stop_requested:
+            self._start_due()
             ended = self.ended()
-            if ended is not None and ended.respawn and self._respawned(ended):
+            if ended is not None and ended.respawn and self._will_respawn(ended):
                 ended = None
             time.sleep(POLL_S)
         status = 0
@@ -136,25 +143,36 @@ class ProcessGroup:
             status = code if code > 0 else 1
         return self.stop() or status
 
-    def _respawned(self, child: Child) -> bool:
-        """Start ``child`` again if it failed after running long enough; return whether it was.
+    def _will_respawn(self, child: Child) -> bool:
+        """Whether ``child``, which ended, is to be started again; if so, say when.
 
-        One that ended as a stopped node does (a Ctrl-C from the terminal reaches every child
-        at once) is not.
+        It is if it failed after running long enough. One that ended as a stopped node does (a
+        Ctrl-C from the terminal reaches every child at once) is not.
         """
         ran_s = time.monotonic() - child.started_at
         code = child.process.returncode
         if ran_s < self.respawn_after_s or code in STOPPED or self.stop_requested:
             return False
-        try:
-            child.process = _spawn(child.name, child.command, child.env)
-        except GroupError as error:
-            self._report(str(error))
-            return False
-        child.started_at, child.respawns = time.monotonic(), child.respawns + 1
-        self._report('%s ended (%s) after %.0f s: started again (pid %d)'
-                     % (child.name, describe_status(code), ran_s, child.process.pid))
+        child.restart_at = time.monotonic() + self.respawn_delay_s
+        self._report('%s ended (%s) after %.0f s: starting it again%s'
+                     % (child.name, describe_status(code), ran_s,
+                        ' in %g s' % self.respawn_delay_s if self.respawn_delay_s else ''))
         return True
+
+    def _start_due(self) -> None:
+        """Start again the children whose restart is due; one that cannot start has ended."""
+        for child in self.children:
+            if child.restart_at is None or time.monotonic() < child.restart_at:
+                continue
+            child.restart_at = None
+            try:
+                child.process = _spawn(child.name, child.command, child.env)
+            except GroupError as error:
+                self._report(str(error))
+                child.respawn = False  # so it counts as ended, and the group stops
+                continue
+            child.started_at, child.respawns = time.monotonic(), child.respawns + 1
+            self._report('started %s again (pid %d)' % (child.name, child.process.pid))
 
     def stop(self) -> int:
         """Stop every child still running; return 1 if one had to be killed, else 0.

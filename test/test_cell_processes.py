@@ -25,6 +25,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -254,8 +255,18 @@ def test_cell_processes_respawn_starts_a_node_that_died_again(tmp_path, ros_cont
         while 'cell: finder ended (signal SIGKILL)' not in log.read_text():
             assert time.monotonic() < deadline and cell.poll() is None, log.read_text()[-3000:]
             time.sleep(0.2)
-        again = [line for line in log.read_text().splitlines() if 'started again' in line]
-        assert len(again) == 1 and again[0].startswith('cell: finder ended (signal SIGKILL) after')
+        ended = time.monotonic()
+        assert re.search(r'^cell: finder ended \(signal SIGKILL\) after \d+ s: starting it again '
+                         r'in %g s$' % cell_module.RESPAWN_DELAY_S, log.read_text(), re.M)
+        # It waits until the other nodes have dropped the dead one from discovery.
+        deadline = ended + cell_module.RESPAWN_DELAY_S + 30.0
+        while 'cell: started finder again' not in log.read_text():
+            assert time.monotonic() < deadline and cell.poll() is None, log.read_text()[-3000:]
+            time.sleep(0.2)
+        assert time.monotonic() - ended > cell_module.RESPAWN_DELAY_S - 1.0
+        again = [line for line in log.read_text().splitlines()
+                 if line.startswith('cell: started finder again')]
+        assert len(again) == 1
         second = int(again[0].split('(pid ')[1].rstrip(')'))
         assert second != first and os.path.exists('/proc/%d' % second)
         # The new finder answers: a request sent before it is discovered is lost, so ask again;

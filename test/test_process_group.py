@@ -114,8 +114,45 @@ def test_a_respawning_child_that_fails_after_running_a_while_is_started_again():
                                                  children.request_stop), daemon=True).start()
         assert children.supervise() == 0
     assert crashing.respawns >= 2
-    assert any(re.match(r'finder ended \(status 1\) after \d+ s: started again \(pid \d+\)$',
-                        line) for line in lines), lines
+    assert any(re.match(r'finder ended \(status 1\) after \d+ s: starting it again$', line)
+               for line in lines), lines
+    assert any(re.match(r'started finder again \(pid \d+\)$', line) for line in lines), lines
+
+
+def test_a_respawning_child_is_started_again_only_after_the_delay():
+    lines = []
+    with ProcessGroup(stop_timeout_s=3.0, report=lines.append, respawn_after_s=0.0,
+                      respawn_delay_s=1.5) as children:
+        crashing = children.start('finder', python('import sys; sys.exit(1)'), respawn=True)
+        ended_at = []
+
+        def stop_once_started_again():
+            while not any(line.startswith('finder ended') for line in lines):
+                time.sleep(0.01)
+            ended_at.append(time.monotonic())
+            stop_when(lambda: crashing.respawns >= 1, 30.0, children.request_stop)
+
+        threading.Thread(target=stop_once_started_again, daemon=True).start()
+        assert children.supervise() == 0  # waiting to start again is not having ended
+        started_again_after = crashing.started_at - ended_at[0]
+    assert crashing.respawns == 1
+    assert 'finder ended (status 1) after 0 s: starting it again in 1.5 s' in lines, lines
+    assert 1.4 < started_again_after < 3.0, started_again_after
+
+
+def test_a_stop_while_a_child_waits_to_start_again_does_not_start_it():
+    lines = []
+    with ProcessGroup(stop_timeout_s=3.0, report=lines.append, respawn_after_s=0.0,
+                      respawn_delay_s=60.0) as children:
+        crashing = children.start('finder', python('import sys; sys.exit(1)'), respawn=True)
+        threading.Thread(target=stop_when, args=(
+            lambda: any('starting it again in 60 s' in line for line in lines), 30.0,
+            children.request_stop), daemon=True).start()
+        started = time.monotonic()
+        assert children.supervise() == 0
+        assert time.monotonic() - started < 30.0
+    assert crashing.respawns == 0
+    assert not any(line.startswith('started finder again') for line in lines), lines
 
 
 def test_a_respawning_child_that_fails_as_it_starts_ends_the_group():
@@ -124,6 +161,20 @@ def test_a_respawning_child_that_fails_as_it_starts_ends_the_group():
         children.start('localizer', python(SERVING))
         assert children.supervise() == 4
     assert failing.respawns == 0
+
+
+def test_a_child_that_cannot_be_started_again_ends_the_group(tmp_path):
+    script = tmp_path / 'finder'
+    script.write_text('#!/bin/sh\nrm "$0"\nexit 3\n')  # gone once it ran
+    script.chmod(0o755)
+    lines = []
+    with ProcessGroup(stop_timeout_s=3.0, report=lines.append, respawn_after_s=0.0,
+                      respawn_delay_s=0.1) as children:
+        crashing = children.start('finder', [str(script)], respawn=True)
+        assert children.supervise() == 3
+    assert crashing.respawns == 0
+    assert any(line.startswith('cannot start finder (%s)' % script) for line in lines), lines
+    assert lines[-1] == 'finder ended (status 3): stopping the others', lines
 
 
 def test_exit_statuses_in_words():

@@ -68,6 +68,12 @@ ARM_PORT_TIMEOUT_S = 60.0
 # --respawn starts a failed node again only if it had run this long, s: one that fails as it
 # starts (a bad parameter) would fail again at once.
 RESPAWN_AFTER_S = 10.0
+# ... and this long after it ended, s: by then the other nodes have dropped it from discovery
+# (Fast DDS's lease, 20 s by default). Until they have, they still send to its shared-memory port
+# and regenerate the port when a send fails; a node started again at once can open the port just
+# then and fail ("Failed init_port fastrtps_port...: open_and_lock_file failed"), and then hears
+# nothing: once in 20 restarts on a loaded machine, the finder started again answered no request.
+RESPAWN_DELAY_S = 25.0
 
 
 # What the model nodes need to see each simulated world as the network was trained to
@@ -218,7 +224,8 @@ def main(args: Optional[List[str]] = None) -> int:
                              "the Python executor's GIL holds it to a few Hz)")
     parser.add_argument('--respawn', action='store_true',
                         help="with --processes: start a node that fails again, as launch's "
-                             'respawn does, if it had run %g s' % RESPAWN_AFTER_S)
+                             'respawn does, if it had run %g s; %g s after it ended'
+                             % (RESPAWN_AFTER_S, RESPAWN_DELAY_S))
     options = parser.parse_args(remove_ros_args(args)[1:])
     if options.hardware and options.world:
         parser.error('--world sets up the simulated cell, not --hardware')
@@ -243,7 +250,8 @@ def run_processes(hardware: bool, console: bool, world: Optional[str], ros_args:
     parameter files and the ``world``'s (:func:`package_arguments`), then the simulated cell's
     own (where it keeps its files, the emulated arm's port), then the user's ``ros_args``, which
     so win. In simulation the ``dobot`` node starts once ``sim_cell`` has linked that port.
-    With ``respawn`` a node that fails after running ``RESPAWN_AFTER_S`` is started again.
+    With ``respawn`` a node that fails after running ``RESPAWN_AFTER_S`` is started again,
+    ``RESPAWN_DELAY_S`` after it ended.
     """
     names = [name for name in (HARDWARE_NODES if hardware else SIM_NODES)
              if console or name != 'console']
@@ -259,7 +267,7 @@ def run_processes(hardware: bool, console: bool, world: Optional[str], ros_args:
         return executables.command(name) + arguments
 
     group = ProcessGroup(report=lambda line: print('cell: ' + line, flush=True),
-                         respawn_after_s=RESPAWN_AFTER_S)
+                         respawn_after_s=RESPAWN_AFTER_S, respawn_delay_s=RESPAWN_DELAY_S)
     install_stop_handlers(group)
     with group:
         try:
