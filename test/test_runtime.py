@@ -30,9 +30,10 @@ from rclpy.task import Task
 from std_msgs.msg import String
 
 from pointing_teach.nodes.runtime import (configure_middleware, default_to_localhost,
-                                          FASTDDS_PROFILE, InlineCallbackGroup,
-                                          InlineMultiThreadedExecutor, quiet_half_built_futures,
-                                          shutdown_executor, spin_until_shutdown, use_own_domain)
+                                          FASTDDS_PROFILE, GIL_SWITCH_INTERVAL_S,
+                                          InlineCallbackGroup, InlineMultiThreadedExecutor,
+                                          quiet_half_built_futures, shutdown_executor,
+                                          spin_until_shutdown, use_own_domain)
 
 
 def test_discovery_defaults_to_localhost_and_respects_a_choice(monkeypatch):
@@ -234,6 +235,40 @@ def test_a_one_at_a_time_node_spins_off_the_main_thread_and_stops_on_a_signal(si
     assert first == 'worker'  # torch's OpenMP threads would spin-wait on the main thread
     assert process.returncode == 0
     assert 'Traceback' not in stderr and 'main' not in stdout
+
+
+SWITCHING_NODE = '''
+import sys
+from rclpy.node import Node
+from pointing_teach.nodes.runtime import run_node
+
+class Switching(Node):
+    def __init__(self):
+        super().__init__('switching')
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        print('spinning %g' % sys.getswitchinterval(), flush=True)
+
+status = run_node(Switching, one_at_a_time=True)
+print('after %g' % sys.getswitchinterval(), flush=True)
+sys.exit(status)
+'''
+
+
+def test_nodes_spin_with_the_short_gil_switch_interval_and_it_is_restored_after():
+    process = subprocess.Popen([sys.executable, '-c', SWITCHING_NODE],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = process.stdout.readline().strip()
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        process.kill()
+    assert first == 'spinning %g' % GIL_SWITCH_INTERVAL_S
+    assert GIL_SWITCH_INTERVAL_S < 0.005  # Python's own, which missed camera frames
+    assert process.returncode == 0, stderr
+    assert stdout.splitlines()[-1] == 'after 0.005', stdout[-300:]
 
 
 STALLING_NODE = '''

@@ -221,7 +221,7 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--processes', action='store_true',
                         help='give every node a process of its own, as the launch file does: '
                              "the finder then tracks at the camera's rate (in one process, "
-                             "the Python executor's GIL holds it to a few Hz)")
+                             "the Python executor's GIL holds it to 11-22 Hz)")
     parser.add_argument('--respawn', action='store_true',
                         help="with --processes: start a node that fails again, as launch's "
                              'respawn does, if it had run %g s; %g s after it ended'
@@ -235,7 +235,7 @@ def main(args: Optional[List[str]] = None) -> int:
     if options.processes:
         return run_processes(options.hardware, not options.no_console, world,
                              ros_arguments(args[1:]), options.respawn)
-    print('cell: every node in this process; finder.track follows at only a few Hz here, '
+    print('cell: every node in this process; finder.track follows at only 11-22 Hz here, '
           '--processes gives each node its own', flush=True)
     return run_nodes(lambda: build_cell(options.hardware, console=not options.no_console),
                      with_package_parameters(args, options.hardware, world),

@@ -51,9 +51,9 @@ from pointing_teach.nodes.cell import (build_cell, DEFAULT_WORLD, parameter_argu
 from pointing_teach.nodes.finder_node import USAGE as FINDER_USAGE
 from pointing_teach.nodes.image_codec import image_to_array
 from pointing_teach.nodes.runtime import (configure_middleware, InlineMultiThreadedExecutor,
-                                          interrupt_nodes, shutdown_executor,
-                                          spin_until_shutdown, StallWatchdog, StartupError,
-                                          use_own_domain)
+                                          interrupt_nodes, short_gil_switch_interval,
+                                          shutdown_executor, spin_until_shutdown, StallWatchdog,
+                                          StartupError, use_own_domain)
 from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
                                                  shutdown_raises_shut_down)
 from pointing_teach.process_group import describe_status, GroupError, ProcessGroup
@@ -138,7 +138,7 @@ class Demo:
         for name, parameter in parameters:
             overrides[name] = overrides.get(name, []) + [parameter]
         # While tracking, the finder runs in a process of its own: in this one, beside the other
-        # nodes, the Python executor's hold on the GIL keeps the track to a few Hz.
+        # nodes, the Python executor's hold on the GIL keeps the track to 11-22 Hz.
         apart = ('finder',) if track else ()
         unknown = [(name, parameter.name) for name, parameter in parameters
                    if name in apart and parameter.name not in FINDER_USAGE.parameters]
@@ -507,7 +507,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     print('demo on ROS_DOMAIN_ID=%s, discovery %s; overlays in %s/' % (
         os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], args.output))
     try:
-        with StallWatchdog():  # its nodes spin in this process, as run_nodes' do
+        # Its nodes spin in this process, as run_nodes' do.
+        with StallWatchdog(), short_gil_switch_interval():
             report = run(args)
     except ShutDown as error:
         print('demo: %s' % error, file=sys.stderr)

@@ -14,13 +14,14 @@
 
 """What every node executable shares: a safe discovery default and the Jazzy-safe spin."""
 
+import contextlib
 import faulthandler
 import os
 import random
 import sys
 import threading
 import time
-from typing import Any, Callable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Iterator, List, Optional, Sequence, Tuple
 
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -36,6 +37,12 @@ from pointing_teach.nodes.parameters import format_usage, NodeUsage, wants_help
 
 SHUTDOWN_WAIT_S = 10.0
 STALL_LIMIT_S = 30.0
+# How long a thread waiting for the GIL waits before the holder is asked to let go, s, in a
+# process that spins nodes (Python's own is 5 ms). Where several nodes' callbacks run on
+# threads of one process, a 30 fps camera's timer callback waited for it several times a
+# frame and missed frames: `demo --rounds 3 --world realistic --track`, the camera gave
+# 18.5-27.4 fps at 5 ms (three runs), 20.5-26.3 at 2 ms (one run), 29.1-30.0 at 1 ms (three).
+GIL_SWITCH_INTERVAL_S = 0.001
 
 
 def default_to_localhost() -> None:
@@ -204,6 +211,17 @@ class StallWatchdog:
         faulthandler.cancel_dump_traceback_later()
 
 
+@contextlib.contextmanager
+def short_gil_switch_interval(seconds: float = GIL_SWITCH_INTERVAL_S) -> Iterator[None]:
+    """Within the block, a thread waiting for the GIL gets it after ``seconds`` (see above)."""
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(seconds)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(previous)
+
+
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
              usage: Optional[NodeUsage] = None, one_at_a_time: bool = False) -> int:
     """Run the one node built by ``make_node``; see :func:`run_nodes`.
@@ -240,13 +258,14 @@ def run_nodes(make_nodes: Callable[[], Sequence[Node]], args: Optional[List[str]
 
     Errors raised while building the nodes (a port or a source that cannot be opened, bad
     parameters) are reported on one line and turned into exit status 1, not a traceback.
-    From start to end a :class:`StallWatchdog` ends the process if it stalls ``stall_limit_s``.
+    From start to end a :class:`StallWatchdog` ends the process if it stalls ``stall_limit_s``,
+    and threads switch as :func:`short_gil_switch_interval` has them.
     """
     if usage is not None and wants_help(args):
         return print_usage(usage)
     configure_middleware()
     sys.unraisablehook = quiet_half_built_futures(sys.unraisablehook)
-    with StallWatchdog(stall_limit_s):
+    with StallWatchdog(stall_limit_s), short_gil_switch_interval():
         return _spin_nodes(make_nodes, args, threads, executor)
 
 
