@@ -214,16 +214,19 @@ class Slow(Node):
         self.create_timer(0.01, self.tick)
 
     def tick(self):
-        print('main' if threading.current_thread() is threading.main_thread() else 'worker',
-              flush=True)
+        thread = 'main' if threading.current_thread() is threading.main_thread() else 'worker'
+        print('%s, switch interval %g' % (thread, sys.getswitchinterval()), flush=True)
         time.sleep(0.5)
 
-sys.exit(run_node(Slow, one_at_a_time=True))
+status = run_node(Slow, one_at_a_time=True)
+print('after, switch interval %g' % sys.getswitchinterval(), flush=True)
+sys.exit(status)
 '''
 
 
 @pytest.mark.parametrize('signal_name', ['SIGINT', 'SIGTERM'])
 def test_a_one_at_a_time_node_spins_off_the_main_thread_and_stops_on_a_signal(signal_name):
+    """Its threads switch the GIL every GIL_SWITCH_INTERVAL_S; Python's 5 ms is back after."""
     process = subprocess.Popen([sys.executable, '-c', ONE_AT_A_TIME_NODE],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -232,43 +235,13 @@ def test_a_one_at_a_time_node_spins_off_the_main_thread_and_stops_on_a_signal(si
         stdout, stderr = process.communicate(timeout=30)
     finally:
         process.kill()
-    assert first == 'worker'  # torch's OpenMP threads would spin-wait on the main thread
+    # On the main thread torch's OpenMP threads would spin-wait; at Python's own interval a
+    # camera's timer missed frames.
+    assert first == 'worker, switch interval %g' % GIL_SWITCH_INTERVAL_S
+    assert GIL_SWITCH_INTERVAL_S < 0.005
     assert process.returncode == 0
     assert 'Traceback' not in stderr and 'main' not in stdout
-
-
-SWITCHING_NODE = '''
-import sys
-from rclpy.node import Node
-from pointing_teach.nodes.runtime import run_node
-
-class Switching(Node):
-    def __init__(self):
-        super().__init__('switching')
-        self.create_timer(0.01, self.tick)
-
-    def tick(self):
-        print('spinning %g' % sys.getswitchinterval(), flush=True)
-
-status = run_node(Switching, one_at_a_time=True)
-print('after %g' % sys.getswitchinterval(), flush=True)
-sys.exit(status)
-'''
-
-
-def test_nodes_spin_with_the_short_gil_switch_interval_and_it_is_restored_after():
-    process = subprocess.Popen([sys.executable, '-c', SWITCHING_NODE],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        first = process.stdout.readline().strip()
-        process.send_signal(signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=30)
-    finally:
-        process.kill()
-    assert first == 'spinning %g' % GIL_SWITCH_INTERVAL_S
-    assert GIL_SWITCH_INTERVAL_S < 0.005  # Python's own, which missed camera frames
-    assert process.returncode == 0, stderr
-    assert stdout.splitlines()[-1] == 'after 0.005', stdout[-300:]
+    assert stdout.splitlines()[-1] == 'after, switch interval 0.005', stdout[-300:]
 
 
 STALLING_NODE = '''
