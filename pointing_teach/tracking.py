@@ -31,6 +31,7 @@ from typing import Optional, Tuple, Union
 import numpy as np
 
 from pointing_teach.object_centre import answer_pixel
+from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.table_view import RawView, Region, TableView
 from pointing_teach.vision.inference import FindResult, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
@@ -127,15 +128,21 @@ class Tracker:
             self._worker.shutdown(wait=True)
 
     def step(self, frame: np.ndarray, feature: np.ndarray, view: View, threshold: float,
-             now_s: float) -> TrackStep:
-        """Find the object in ``frame`` through ``view``; ``now_s`` is the frame's time."""
+             now_s: float, taught_light: Optional[Light] = None) -> TrackStep:
+        """Find the object in ``frame`` through ``view``; ``now_s`` is the frame's time.
+
+        With ``taught_light`` the pixels searched are first brought to it from the frame's
+        light (:func:`pointing_teach.relight.relit`, as the finder's ``match_light`` does):
+        a window's lookup costs a tenth of the whole frame's.
+        """
         self._take_check()
+        lights = (taught_light, frame_light(frame)) if taught_light is not None else None
         if self._position is not None:
             if now_s - self._full_s >= self.full_search_s and self._worker is not None \
                     and self._check is None:
                 whole = (0, 0, view.size[0], view.size[1])
                 self._check = (self._worker.submit(self._search, frame, feature, view, whole,
-                                                   threshold), now_s)
+                                                   threshold, lights), now_s)
                 self._full_s = now_s
                 self.checks += 1
             if now_s - self._full_s < self.full_search_s or self._worker is not None:
@@ -144,12 +151,12 @@ class Tracker:
                 for side in (self.window_px, 2 * self.window_px):
                     step = self._search(frame, feature, view,
                                         self._window(view.size, now_s, side), threshold,
-                                        windowed=True)
+                                        lights, windowed=True)
                     if step.found:
                         return self._update(step, now_s, whole=False)
         region = (0, 0, view.size[0], view.size[1])
-        return self._update(self._search(frame, feature, view, region, threshold), now_s,
-                            whole=True)
+        return self._update(self._search(frame, feature, view, region, threshold, lights),
+                            now_s, whole=True)
 
     def _take_check(self) -> None:
         """Fold in a finished whole-view check: move the track if it found the object elsewhere.
@@ -181,8 +188,11 @@ class Tracker:
                 corner[1] + min(window_px, size[1]))
 
     def _search(self, frame: np.ndarray, feature: np.ndarray, view: View, region: Region,
-                threshold: float, windowed: bool = False) -> TrackStep:
+                threshold: float, lights: Optional[Tuple[Light, Light]],
+                windowed: bool = False) -> TrackStep:
         searched = view.warp(frame, region)
+        if lights is not None:
+            searched = relit(searched, *lights)
         if windowed and self._window_model is not self.model:
             result = self._window_model.find(
                 searched, self.model.feature_for_views(feature, self.window_views))

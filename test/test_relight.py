@@ -19,7 +19,7 @@ import warnings
 import numpy as np
 import pytest
 
-from pointing_teach.relight import frame_light, light_gains, MAX_GAIN, relit
+from pointing_teach.relight import frame_light, light_gains, MAX_GAIN, relit, SAMPLE_STEP
 from pointing_teach.sim.optics import gain_map, Light
 
 
@@ -53,6 +53,24 @@ def test_the_same_light_leaves_the_frame_alone():
     scene = table(1)
     assert np.array_equal(relit(scene, frame_light(scene)), scene)
     assert relit(scene, None) is scene
+
+
+@pytest.mark.parametrize('shape', [(120, 160, 3), (121, 157, 3), (5, 3, 3), (1, 1, 3)])
+def test_the_light_is_each_channel_s_median_of_the_sampled_pixels(shape):
+    # Odd and even counts of sampled pixels: an even count's median is the two middle ones' mean.
+    frame = np.random.default_rng(sum(shape)).integers(0, 256, shape, dtype=np.uint8)
+    frame[..., 1] //= 3
+    sample = frame[::SAMPLE_STEP, ::SAMPLE_STEP].reshape(-1, 3)
+    assert frame_light(frame) == tuple(np.median(sample, axis=0))
+
+
+def test_a_window_relit_by_its_frame_s_light_is_that_window_of_the_relit_frame():
+    scene = lit(table(2), Light(0.8, (1.05, 1.0, 0.9)))
+    taught = frame_light(table(2))
+    window = scene[30:90, 40:100]
+    assert np.array_equal(relit(window, taught, frame_light(scene)),
+                          relit(scene, taught)[30:90, 40:100])
+    assert not np.array_equal(relit(window, taught), relit(scene, taught)[30:90, 40:100])
 
 
 @pytest.mark.parametrize('light', [(200.0, 200.0, 200.0), (3.0, 100.0, 100.0)])

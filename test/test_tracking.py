@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from pointing_teach.benchmarks.track import CAMERAS, camera_calibration, MovingScene, TrackRun
+from pointing_teach.relight import frame_light
 from pointing_teach.table_view import RawView
 from pointing_teach.tracking import Tracker
 from pointing_teach.vision.inference import FindResult, PointingModel
@@ -85,6 +86,21 @@ def test_a_track_started_from_a_find_searches_a_window_first(model, scene):
     moved = tracker.step(scene.frame(7), feature, scene.view, model.threshold, 7 / FPS)
     assert (moved.found, moved.whole_view, moved.event) == (True, True, 'found')
     assert np.hypot(*(np.array(moved.pixel) - scene.truth(7))) < 4.0
+
+
+def test_with_the_taught_light_the_searched_pixels_are_brought_to_it(model, scene):
+    taught_frame = scene.frame(0, hand=True)
+    feature = model.teach(scene.view.warp(taught_frame)).feature
+    tracker = Tracker(model, window_px=158, full_search_s=10.0, background=False)
+    for index in range(1, 4):
+        frame = scene.frame(index)
+        darker = (frame * 0.7).astype(np.uint8)  # the exposure fell by 30 %
+        step = tracker.step(darker, feature, scene.view, model.threshold, index / FPS,
+                            frame_light(taught_frame))
+        assert step.found and step.whole_view == (index == 1)
+        as_taught = scene.view.warp(frame, step.region).astype(int)
+        assert np.abs(step.searched - as_taught).mean() < 1.5
+        assert np.abs(scene.view.warp(darker, step.region) - as_taught).mean() > 20
 
 
 def test_the_whole_view_is_searched_again_after_full_search_s(model, scene):
@@ -155,6 +171,7 @@ def test_benchmark_track_prints_rate_latency_and_losses(capsys):
     out = capsys.readouterr().out
     assert 'ideal camera 640x480 at 30 fps' in out and 'float32' in out and 'cpu ' in out
     assert 'started from a find of the first frame' in out
+    assert ', 12 turns, window ' in out  # the realistic cell's finder rule unless told
     assert 'sustained' in out and 'after the first find (frame ' in out
     assert 'latency ms: median' in out and 'lost ' in out
 

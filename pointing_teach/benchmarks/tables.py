@@ -118,9 +118,9 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
     world.shuffle()
     frame = world.render()
     no_hand = model.teach(view.warp(frame)).hand_score
-    if settings.match_light:
-        frame = relit(frame, teach_light)
     seen = view.warp(frame)
+    if settings.match_light:  # as the finder does it: the frame's light, the view's pixels
+        seen = relit(seen, teach_light, frame_light(frame))
     result = model.find(seen, taught.feature)
     answer = answer_pixel(seen, result.pixel, model.scene.object_size_px[1],
                           settings.centre_on_object)

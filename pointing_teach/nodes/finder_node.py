@@ -48,7 +48,7 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.object_centre import answer_pixel
 from pointing_teach.overlays import draw_find_overlay
-from pointing_teach.relight import relit
+from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
     DEFAULT_WINDOW_VIEWS, Tracker, View
 from pointing_teach.vision.inference import FindResult
@@ -160,14 +160,16 @@ class FinderNode(ModelNode):
         """The current ``confidence_threshold``."""
         return float(self.get_parameter('confidence_threshold').value)
 
-    def _in_taught_light(self, target: TaughtObject, rgb: np.ndarray) -> np.ndarray:
-        """Return the frame in the light ``target`` was taught in, where ``match_light`` is on."""
-        return relit(rgb, target.light) if self.get_parameter('match_light').value else rgb
+    def _taught_light(self, target: TaughtObject) -> Optional[Light]:
+        """Return the light to bring frames to: ``target``'s, where ``match_light`` is on."""
+        return target.light if self.get_parameter('match_light').value else None
 
     def _find(self, target: TaughtObject,
               image: StampedImage) -> Tuple[FindResult, np.ndarray, bool, float]:
         view = self.view_of(image.rgb)
-        seen = view.warp(self._in_taught_light(target, image.rgb))
+        seen, light = view.warp(image.rgb), self._taught_light(target)
+        if light is not None:  # the frame's light, the view's pixels only
+            seen = relit(seen, light, frame_light(image.rgb))
         result = self.model.find(seen, target.feature)
         answer = answer_pixel(seen, result.pixel, self.model.scene.object_size_px[1],
                               self.get_parameter('centre_on_object').value)
@@ -231,8 +233,8 @@ class FinderNode(ModelNode):
         self._tracker.window_px = int(self.get_parameter('track_window_px').value)
         self._tracker.centre = bool(self.get_parameter('centre_on_object').value)
         threshold = self.threshold
-        step = self._tracker.step(self._in_taught_light(target, image.rgb), target.feature,
-                                  view, threshold, frame_time_s(image))
+        step = self._tracker.step(image.rgb, target.feature, view, threshold,
+                                  frame_time_s(image), self._taught_light(target))
         if step.found:
             self._pixel.publish(self.pixel_message(image.header, step.pixel))
         self.publish_overlay(self._overlay, lambda: draw_find_overlay(
