@@ -24,6 +24,7 @@ from pointing_teach.benchmarks.cli import main
     (['model', '--warmup', '-1'], 'and --warmup at least 0'),
     (['track', '--frames', '0'], 'benchmark track: error: --frames must be at least 1'),
     (['track', '--fps', '0'], '--fps above 0'),
+    (['track', '--turns', '-1'], '--speed-mm-s and --turns at least 0'),
     (['track-ros', '--frames', '0'], 'benchmark track-ros: error: --frames must be at least 1'),
     (['track-ros', '--threads', '-1'], '--threads must be at least 0'),
     (['track-cell', '--seconds', '0'], 'benchmark track-cell: error: --seconds must be above 0'),

@@ -52,6 +52,7 @@ def test_services_times_both_calls_at_both_sizes(tmp_path):
 def test_track_ros_has_the_finder_process_track_from_the_find_over_ros(tmp_path):
     out = _benchmark('track-ros', '--frames', '20', '--precision', 'float32', cwd=tmp_path)
     assert 'the finder node as its own process' in out
+    assert ', 12 turns, precision float32' in out  # as the realistic cell's finder
     assert 'before the sequence: tracked: found at pixel' in out
     answered = int(out.split('answered ')[1].split('(')[1].split(' of 20')[0])
     assert answered >= 5, out  # a 2-core machine under test load still keeps up with most

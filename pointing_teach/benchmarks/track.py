@@ -41,6 +41,7 @@ from pointing_teach.object_centre import answer_pixel
 from pointing_teach.relight import frame_light, Light, relit
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
+from pointing_teach.sim.world import REALISTIC_MODEL_VIEW
 from pointing_teach.table_view import TableView, view_scale
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
     DEFAULT_WINDOW_VIEWS, Tracker
@@ -194,8 +195,8 @@ def run_paced(tracker: Tracker, scene: MovingScene, frames: List[np.ndarray],
         now = time.perf_counter()
         if now < arrival:
             time.sleep(arrival - now)
-        step = tracker.step(relit(frames[index], light), feature, scene.view, threshold,
-                            index * period)
+        step = tracker.step(frames[index], feature, scene.view, threshold, index * period,
+                            light)
         done = time.perf_counter()
         run.indices.append(index)
         run.latency_ms.append(1000.0 * (done - arrival))
@@ -222,12 +223,17 @@ def add_sequence_arguments(parser: argparse.ArgumentParser, frames: int) -> None
     parser.add_argument('--max-error-px', type=float, default=8.0,
                         help='a frame found farther than this from the truth counts as lost')
     parser.add_argument('--seed', type=int, default=0, help='seed of the table layout')
+    parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
+                        help="the finder's turns: the object taught and found at this many "
+                             'turns (default: %(default)s, as the realistic cell sets; 0: the '
+                             "weights file's first rule)")
 
 
 def sequence_problem(args: argparse.Namespace) -> str:
     """Return what is wrong with the sequence's options, or '' where nothing is."""
-    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0:
-        return '--frames must be at least 1, --fps above 0 and --speed-mm-s at least 0'
+    if args.frames < 1 or args.fps <= 0 or args.speed_mm_s < 0 or args.turns < 0:
+        return ('--frames must be at least 1, --fps above 0, --speed-mm-s and --turns at '
+                'least 0')
     return ''
 
 
@@ -266,7 +272,8 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     try:
-        model = PointingModel.load(args.weights, precision=args.precision)
+        model = PointingModel.load(args.weights, precision=args.precision,
+                                   turns=args.turns or None)
         camera, lens = CAMERAS[args.camera]
         scene = MovingScene(camera_calibration(camera, lens), args.object_size_mm,
                             seed=args.seed, fps=args.fps, speed_mm_s=args.speed_mm_s,
@@ -285,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
     light = frame_light(teach_frame)
     started = 'by a whole-view search'
     if args.start == 'find':
-        seen = scene.view.warp(relit(frames[0], light))
+        seen = relit(scene.view.warp(frames[0]), light, frame_light(frames[0]))
         found = model.find(seen, taught.feature)
         if found.confidence >= model.threshold:
             tracker.start_from(answer_pixel(seen, found.pixel, model.scene.object_size_px[1]),
@@ -302,10 +309,10 @@ def run(args: argparse.Namespace) -> int:
           '%g mm/s, %d frames, started %s' % (
               args.camera, width, height, args.fps, *scene.view.size, scene.view.px_per_mm,
               args.speed_mm_s, args.frames, started))
-    print('cpu %s, %d torch threads, model %s %s, window %d px in %d of %d views, whole view '
-          'every %g s' % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12],
-                          model.precision, tracker.window_px, tracker.window_views,
-                          model.views, tracker.full_search_s))
+    print('cpu %s, %d torch threads, model %s %s, %s, window %d px in %d of %d views, whole '
+          'view every %g s' % (cpu_model(), torch.get_num_threads(), model.weights_sha256[:12],
+                               model.precision, model.rule.describe_bank(), tracker.window_px,
+                               tracker.window_views, model.views, tracker.full_search_s))
     after_hz, first = result.rate_after_acquisition()
     print('sustained %.1f Hz (%d of %d frames tracked, %d dropped), %d whole-view searches; '
           '%.1f Hz after the first find (frame %d)'

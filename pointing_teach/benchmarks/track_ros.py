@@ -72,7 +72,8 @@ def _start_finder(args: argparse.Namespace, scratch: str,
     parameters = ['-p', 'library_dir:=' + os.path.join(scratch, 'objects'),
                   '-p', 'calibration_file:=' + os.path.join(scratch, 'calibration.yaml'),
                   '-p', 'object:=' + OBJECT_ID, '-p', 'object_size_mm:=%g' % object_size_mm,
-                  '-p', 'precision:=' + args.precision, '-p', 'threads:=%d' % args.threads]
+                  '-p', 'precision:=' + args.precision, '-p', 'threads:=%d' % args.threads,
+                  '-p', 'turns:=%d' % args.turns]
     if args.weights:
         parameters += ['-p', 'weights:=' + os.path.abspath(args.weights)]
     log = open(os.path.join(scratch, 'finder.log'), 'wb')
@@ -218,7 +219,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write('benchmark track-ros: error: %s\n' % problem)
         return 2
     try:
-        model = PointingModel.load(args.weights, precision=args.precision)
+        model = PointingModel.load(args.weights, precision=args.precision,
+                                   turns=args.turns or None)
         camera, lens = CAMERAS['tilted']
         scene = MovingScene(camera_calibration(camera, lens), OBJECT_SIZE_MM, seed=args.seed,
                             fps=args.fps, speed_mm_s=args.speed_mm_s, scene=model.scene)
@@ -255,9 +257,9 @@ def run(args: argparse.Namespace) -> int:
     print('track-ros benchmark: the finder node as its own process, tilted camera 640x480 at '
           '%g fps, object at %g mm/s, %d frames; before the sequence: %s'
           % (args.fps, args.speed_mm_s, args.frames, found))
-    print("cpu %s, model %s, precision %s, threads %s (the finder's log names what it runs)"
-          % (cpu_model(), model.weights_sha256[:12], args.precision,
-             args.threads or "torch's choice"))
+    print("cpu %s, model %s, %s, precision %s, threads %s (the finder's log names what it "
+          'runs)' % (cpu_model(), model.weights_sha256[:12], model.rule.describe_bank(),
+                     args.precision, args.threads or "torch's choice"))
     print('answered %.1f per second (%d of %d frames; %d taken over by a newer frame)'
           % (len(errors) / duration, len(errors), args.frames, args.frames - len(errors)))
     print('latency from publication to answer ms: median %.1f, p95 %.1f'
