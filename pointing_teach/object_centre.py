@@ -35,8 +35,11 @@ MIN_CONTRAST = 18.0
 NOISE_FACTOR = 4.0
 # Pixels of a gap that still count as one object (emoji have outlines and separate parts).
 BRIDGE_PX = 2
-# The segmented object must cover at least this share of the largest object's square.
-MIN_AREA_SHARE = 0.1
+# The segmented object must cover at least this share of the largest object's square: less is
+# mostly one part of an object in several (a sign's letter without its arrows, of the table's
+# colour), whose centroid is farther from the middle than the peak. Chosen on training-split
+# tables (docs/vision.md).
+MIN_AREA_SHARE = 0.25
 
 
 def object_centre(rgb: np.ndarray, pixel: Sequence[float],

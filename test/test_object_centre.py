@@ -80,6 +80,17 @@ def test_what_does_not_look_like_one_object_keeps_the_peak(case):
     assert answer_pixel(rgb, peak, SIZE_PX) == peak
 
 
+def test_one_part_of_an_object_in_several_keeps_the_peak():
+    # A sign's letter among arrows of the table's colour: the letter alone stands out, and its
+    # centroid would be farther from the object's middle than the peak on it.
+    rng = np.random.default_rng(4)
+    rgb = table(rng)
+    rgb[45:57, 62:74] = (230, 140, 40)  # 144 px: a sixth of the largest object's square
+    assert object_centre(rgb, (66.5, 50.5), SIZE_PX) is None
+    rgb[57:70, 62:74] = (230, 140, 40)  # the whole object: 300 px
+    assert object_centre(rgb, (66.5, 50.5), SIZE_PX) == pytest.approx((68.0, 57.5), abs=0.5)
+
+
 def test_an_object_at_the_image_border_is_refused_not_misplaced():
     rng = np.random.default_rng(3)
     rgb = table(rng)
