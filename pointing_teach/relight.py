@@ -45,7 +45,7 @@ def frame_light(rgb: np.ndarray) -> Light:
     """Return the median of each colour channel of an (H, W, 3) uint8 frame, in grey levels.
 
     As ``np.median`` gives it (the mean of the two middle values of an even count; NaN for a
-    frame without pixels), from the channels' histograms: a third of its time.
+    frame without pixels), from the channels' histograms: in under half its time.
     """
     sample = np.ascontiguousarray(rgb[::SAMPLE_STEP, ::SAMPLE_STEP]).reshape(-1, 3)
     count = len(sample)
@@ -64,7 +64,8 @@ def light_gains(taught: Light, light: Light) -> Optional[np.ndarray]:
     taught_levels, levels = np.asarray(taught, np.float64), np.asarray(light, np.float64)
     if taught_levels.shape != (3,) or levels.shape != (3,):
         raise ValueError('a light is three channel levels, not %r and %r' % (taught, light))
-    if np.any(levels < MIN_LEVEL) or np.any(taught_levels < MIN_LEVEL):
+    # not (level >= MIN_LEVEL): NaN, the light of a frame without pixels, is left alone too.
+    if not (np.all(levels >= MIN_LEVEL) and np.all(taught_levels >= MIN_LEVEL)):
         return None
     gains = taught_levels / levels
     if np.any(gains > MAX_GAIN) or np.any(gains < 1.0 / MAX_GAIN):

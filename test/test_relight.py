@@ -14,6 +14,7 @@
 
 """Find sees its frame in the light the object was taught in."""
 
+import math
 import warnings
 
 import numpy as np
@@ -88,6 +89,13 @@ def test_a_frame_without_pixels_is_left_as_it_is():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         assert relit(empty, (100.0, 100.0, 100.0)) is empty
+
+
+def test_a_window_of_a_frame_without_pixels_is_left_as_it_is():
+    # A frame without pixels has no light (NaN): a window relit by it is not made NaN.
+    assert all(math.isnan(level) for level in frame_light(np.zeros((0, 5, 3), np.uint8)))
+    window = table(3)[:40, :40]
+    assert relit(window, (100.0, 100.0, 100.0), (math.nan,) * 3) is window
 
 
 def test_a_light_is_three_levels():
