@@ -33,6 +33,8 @@ from typing import Optional, Tuple
 import cv2
 import numpy as np
 
+from pointing_teach.table_view import Region, View
+
 Light = Tuple[float, float, float]
 # Every SAMPLE_STEP-th pixel of every SAMPLE_STEP-th row: a 640x480 frame in about 0.3 ms.
 SAMPLE_STEP = 4
@@ -89,3 +91,17 @@ def relit(rgb: np.ndarray, taught: Optional[Light],
     levels = np.arange(256, dtype=np.float64)[:, None] * gains[None, :]
     table = np.clip(levels + 0.5, 0, 255).astype(np.uint8)[:, None, :]  # (256, 1, 3)
     return cv2.LUT(np.ascontiguousarray(rgb), table)
+
+
+def relit_view(view: View, frame: np.ndarray, taught: Optional[Light],
+               region: Optional[Region] = None, light: Optional[Light] = None) -> np.ndarray:
+    """Return what find sees of ``frame``: ``view``'s warp of it (or of its ``region``), relit.
+
+    Relit (:func:`relit`) to the ``taught`` light from the whole frame's, ``light`` where given
+    (else measured), so that only the warped pixels are looked up; with ``taught`` None the warp
+    is returned as it is.
+    """
+    seen = view.warp(frame, region)
+    if taught is None:
+        return seen
+    return relit(seen, taught, frame_light(frame) if light is None else light)

@@ -28,7 +28,7 @@ sides: continuous, the centre of pixel (column c, row r) at (c + 0.5, r + 0.5).
 
 import dataclasses
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple, Union
 
 import cv2
 import numpy as np
@@ -257,3 +257,7 @@ class RawView:
             return frame
         x0, y0, x1, y1 = region
         return frame[y0:y1, x0:x1]
+
+
+# What the model nodes run the model on: the table's top-down view, or the raw frame.
+View = Union[TableView, RawView]

@@ -26,13 +26,13 @@ answer when that differs.
 
 from concurrent.futures import Future, ThreadPoolExecutor
 import dataclasses
-from typing import Optional, Tuple, Union
+from typing import Optional, Tuple
 
 import numpy as np
 
 from pointing_teach.object_centre import answer_pixel
-from pointing_teach.relight import frame_light, Light, relit
-from pointing_teach.table_view import RawView, Region, TableView
+from pointing_teach.relight import frame_light, Light, relit_view
+from pointing_teach.table_view import Region, View
 from pointing_teach.vision.inference import FindResult, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
 
@@ -41,7 +41,6 @@ DEFAULT_WINDOW_PX = 158  # 2 mod 4: the model's mirrored views need no crop
 # view finds it as surely and costs 35-45 % less; whole-view searches keep all of them.
 DEFAULT_WINDOW_VIEWS = 1
 DEFAULT_FULL_SEARCH_S = 2.0
-View = Union[TableView, RawView]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,11 +131,11 @@ class Tracker:
         """Find the object in ``frame`` through ``view``; ``now_s`` is the frame's time.
 
         With ``taught_light`` the pixels searched are first brought to it from the frame's
-        light (:func:`pointing_teach.relight.relit`, as the finder's ``match_light`` does):
+        light (:func:`pointing_teach.relight.relit_view`, as the finder's ``match_light`` does):
         a window's lookup costs a tenth of the whole frame's.
         """
         self._take_check()
-        lights = (taught_light, frame_light(frame)) if taught_light is not None else None
+        lights = (taught_light, None if taught_light is None else frame_light(frame))
         if self._position is not None:
             if now_s - self._full_s >= self.full_search_s and self._worker is not None \
                     and self._check is None:
@@ -188,11 +187,9 @@ class Tracker:
                 corner[1] + min(window_px, size[1]))
 
     def _search(self, frame: np.ndarray, feature: np.ndarray, view: View, region: Region,
-                threshold: float, lights: Optional[Tuple[Light, Light]],
+                threshold: float, lights: Tuple[Optional[Light], Optional[Light]],
                 windowed: bool = False) -> TrackStep:
-        searched = view.warp(frame, region)
-        if lights is not None:
-            searched = relit(searched, *lights)
+        searched = relit_view(view, frame, lights[0], region, lights[1])
         if windowed and self._window_model is not self.model:
             result = self._window_model.find(
                 searched, self.model.feature_for_views(feature, self.window_views))

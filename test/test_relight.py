@@ -20,8 +20,10 @@ import warnings
 import numpy as np
 import pytest
 
-from pointing_teach.relight import frame_light, light_gains, MAX_GAIN, relit, SAMPLE_STEP
+from pointing_teach.relight import (frame_light, light_gains, MAX_GAIN, relit, relit_view,
+                                    SAMPLE_STEP)
 from pointing_teach.sim.optics import gain_map, Light
+from pointing_teach.table_view import RawView
 
 
 def table(seed: int = 0) -> np.ndarray:
@@ -72,6 +74,14 @@ def test_a_window_relit_by_its_frame_s_light_is_that_window_of_the_relit_frame()
     assert np.array_equal(relit(window, taught, frame_light(scene)),
                           relit(scene, taught)[30:90, 40:100])
     assert not np.array_equal(relit(window, taught), relit(scene, taught)[30:90, 40:100])
+
+
+def test_a_view_of_a_frame_is_relit_by_the_frame_s_light():
+    scene = lit(table(2), Light(0.8, (1.05, 1.0, 0.9)))
+    taught, view = frame_light(table(2)), RawView((160, 120))
+    assert np.array_equal(relit_view(view, scene, taught, (40, 30, 100, 90)),
+                          relit(scene, taught)[30:90, 40:100])
+    assert relit_view(view, scene, None, (40, 30, 100, 90)).base is scene  # the warp as it is
 
 
 @pytest.mark.parametrize('light', [(200.0, 200.0, 200.0), (3.0, 100.0, 100.0)])

@@ -39,7 +39,7 @@ from pointing_teach import json_report
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.benchmarks.track import camera_calibration
 from pointing_teach.object_centre import answer_pixel
-from pointing_teach.relight import frame_light, relit
+from pointing_teach.relight import frame_light, relit_view
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
 from pointing_teach.table_view import TableView, view_scale
@@ -118,9 +118,7 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
     world.shuffle()
     frame = world.render()
     no_hand = model.teach(view.warp(frame)).hand_score
-    seen = view.warp(frame)
-    if settings.match_light:  # as the finder does it: the frame's light, the view's pixels
-        seen = relit(seen, teach_light, frame_light(frame))
+    seen = relit_view(view, frame, teach_light if settings.match_light else None)
     result = model.find(seen, taught.feature)
     answer = answer_pixel(seen, result.pixel, model.scene.object_size_px[1],
                           settings.centre_on_object)

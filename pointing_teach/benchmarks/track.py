@@ -38,7 +38,7 @@ import torch
 
 from pointing_teach.benchmarks.timing import cpu_model
 from pointing_teach.object_centre import answer_pixel
-from pointing_teach.relight import frame_light, Light, relit
+from pointing_teach.relight import frame_light, Light, relit_view
 from pointing_teach.robot.calibration import Calibration
 from pointing_teach.sim.camera import VirtualCamera
 from pointing_teach.sim.world import REALISTIC_MODEL_VIEW
@@ -292,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
     light = frame_light(teach_frame)
     started = 'by a whole-view search'
     if args.start == 'find':
-        seen = relit(scene.view.warp(frames[0]), light, frame_light(frames[0]))
+        seen = relit_view(scene.view, frames[0], light)
         found = model.find(seen, taught.feature)
         if found.confidence >= model.threshold:
             tracker.start_from(answer_pixel(seen, found.pixel, model.scene.object_size_px[1]),

@@ -48,9 +48,10 @@ from pointing_teach.nodes.parameters import declare_parameters, NodeUsage, Param
 from pointing_teach.nodes.runtime import run_node
 from pointing_teach.object_centre import answer_pixel
 from pointing_teach.overlays import draw_find_overlay
-from pointing_teach.relight import frame_light, Light, relit
+from pointing_teach.relight import Light, relit_view
+from pointing_teach.table_view import View
 from pointing_teach.tracking import DEFAULT_FULL_SEARCH_S, DEFAULT_WINDOW_PX, \
-    DEFAULT_WINDOW_VIEWS, Tracker, View
+    DEFAULT_WINDOW_VIEWS, Tracker
 from pointing_teach.vision.inference import FindResult
 from pointing_teach.vision.model import RECEPTIVE_FIELD
 
@@ -167,9 +168,7 @@ class FinderNode(ModelNode):
     def _find(self, target: TaughtObject,
               image: StampedImage) -> Tuple[FindResult, np.ndarray, bool, float]:
         view = self.view_of(image.rgb)
-        seen, light = view.warp(image.rgb), self._taught_light(target)
-        if light is not None:  # the frame's light, the view's pixels only
-            seen = relit(seen, light, frame_light(image.rgb))
+        seen = relit_view(view, image.rgb, self._taught_light(target))
         result = self.model.find(seen, target.feature)
         answer = answer_pixel(seen, result.pixel, self.model.scene.object_size_px[1],
                               self.get_parameter('centre_on_object').value)

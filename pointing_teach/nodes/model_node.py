@@ -21,7 +21,7 @@ publish are camera pixels. Without one they run on the raw frame, as the model w
 """
 
 import os
-from typing import Callable, Optional, Sequence, Tuple, Union
+from typing import Callable, Optional, Sequence, Tuple
 
 from geometry_msgs.msg import PointStamped
 import numpy as np
@@ -38,7 +38,7 @@ from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.robot.calibration import Calibration, CalibrationError, \
     default_calibration_path
-from pointing_teach.table_view import DEFAULT_MAX_SIDE_PX, RawView, TableView, view_scale
+from pointing_teach.table_view import DEFAULT_MAX_SIDE_PX, RawView, TableView, View, view_scale
 from pointing_teach.vision.devices import DEFAULT_DEVICE, describe
 from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
 from pointing_teach.vision.model import RECEPTIVE_FIELD
@@ -84,7 +84,6 @@ MODEL_PARAMETERS: ParameterTable = {
                     'footprint is cut around what the image centre sees', {
                         'integer_range': [IntegerRange(from_value=64, to_value=8192)]}),
 }
-View = Union[TableView, RawView]
 
 
 class ModelNode(GuardedNode):
