@@ -27,8 +27,9 @@ was followed by the node's spin thread blocking for good inside ``take_message``
 held) in about 1 of 20 starts of the cell's processes on a loaded machine.
 """
 
+import collections
 import threading
-from typing import Callable, List, NamedTuple, Optional
+from typing import Callable, Deque, List, NamedTuple, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -39,6 +40,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from pointing_teach.nodes.image_codec import image_to_array
+from pointing_teach.still_frames import still_mean
 
 _TO_RGB = {
     'rgb8': None,
@@ -76,6 +78,7 @@ def to_rgb(msg: Image) -> np.ndarray:
 
 MATCH_PERIOD_S = 0.25  # a graph query: the first frame waits at most this after discovery
 QUEUE_DEPTH = 10  # frames queued while the executor is busy (a third of a second at 30 fps)
+MAX_STILL_FRAMES = 8  # the most frames get() averages: kept as the messages that came
 
 
 def matching_reliability(publishers: List[ReliabilityPolicy],
@@ -97,9 +100,9 @@ def _policy_name(policy: ReliabilityPolicy) -> str:
 
 
 class LatestImage:
-    """Subscribe ``image_raw`` with the publishers' reliability and keep the newest frame.
+    """Subscribe ``image_raw`` with the publishers' reliability and keep the newest frames.
 
-    The frame is converted when asked for, not on arrival, so a 30 Hz camera costs one copy.
+    Frames are converted when asked for, not on arrival, so a 30 Hz camera costs one copy.
     ``reliability`` fixes the subscription's instead (for comparisons); None matches.
     """
 
@@ -109,8 +112,8 @@ class LatestImage:
         self._topic = topic
         self._callback_group = callback_group
         self._lock = threading.Lock()
-        self._msg: Optional[Image] = None
-        self._received: Optional[Time] = None
+        # The newest frames, oldest first, each with when it arrived.
+        self._frames: Deque[Tuple[Image, Time]] = collections.deque(maxlen=MAX_STILL_FRAMES)
         self.frames_received = 0
         self.listeners: List[Callable[[], None]] = []  # called after each new frame
         self.subscription = None
@@ -153,8 +156,7 @@ class LatestImage:
 
     def _store(self, msg: Image) -> None:
         with self._lock:
-            self._msg = msg
-            self._received = self._node.get_clock().now()
+            self._frames.append((msg, self._node.get_clock().now()))
             self.frames_received += 1
         for listener in self.listeners:
             listener()
@@ -162,12 +164,12 @@ class LatestImage:
     def take_pending(self) -> int:
         """Take the frames waiting in the subscription's queue now; return how many.
 
-        The newest becomes the latest image. An executor takes one message per subscription
+        They become the newest frames. An executor takes one message per subscription
         per wake-up, so after a long callback the queue holds frames older than the newest
         one the camera sent; a consumer that wants only the newest frame takes them first.
         Listeners are not called for these frames.
         """
-        taken, newest = 0, None
+        taken: List[Image] = []
         subscription = self.subscription
         if subscription is None:
             return 0
@@ -176,45 +178,60 @@ class LatestImage:
                 pending = subscription.handle.take_message(Image, False)
                 if pending is None:
                     break
-                newest, taken = pending[0], taken + 1
-        if newest is not None:
+                taken.append(pending[0])
+        if taken:
             with self._lock:
-                self._msg = newest
-                self._received = self._node.get_clock().now()
-                self.frames_received += taken
-        return taken
+                now = self._node.get_clock().now()
+                self._frames.extend((msg, now) for msg in taken[-MAX_STILL_FRAMES:])
+                self.frames_received += len(taken)
+        return len(taken)
 
     @property
     def received_at(self) -> Optional[Time]:
         """When the newest frame arrived (None before the first)."""
         with self._lock:
-            return self._received
+            return self._frames[-1][1] if self._frames else None
 
     @property
     def stamp(self) -> Optional[Time]:
         """The header stamp of the newest frame (None before the first)."""
         with self._lock:
-            return None if self._msg is None else Time.from_msg(self._msg.header.stamp)
+            return Time.from_msg(self._frames[-1][0].header.stamp) if self._frames else None
 
-    def get(self, max_age_s: float) -> StampedImage:
+    def frames_since(self, since: Time) -> int:
+        """Return how many of the frames kept are stamped at ``since`` or later."""
+        with self._lock:
+            return sum(Time.from_msg(msg.header.stamp) >= since for msg, _ in self._frames)
+
+    def get(self, max_age_s: float, frames: int = 1) -> StampedImage:
         """Return the newest frame in RGB, or raise NoImage if none or older than max_age_s.
 
+        ``frames`` > 1: the newest frame averaged with up to ``frames`` - 1 before it, where
+        they agree (:func:`~pointing_teach.still_frames.still_mean`): those of its size and
+        encoding that arrived within ``max_age_s`` too. The header is the newest frame's.
         The message of NoImage says what was last received and what can keep frames away.
         """
         with self._lock:
-            msg, received = self._msg, self._received
+            kept = list(self._frames)[-max(1, min(frames, MAX_STILL_FRAMES)):]
         topic = self.topic_name
-        if msg is None:
+        if not kept:
             raise NoImage('no image received on %s yet: %s' % (topic, self._diagnosis()))
-        age = (self._node.get_clock().now() - received).nanoseconds * 1e-9
+        msg, received = kept[-1]
+        now = self._node.get_clock().now()
+        age = (now - received).nanoseconds * 1e-9
         if age > max_age_s:
             raise NoImage('the latest image on %s arrived %.1f s ago (limit %.1f s; %dx%d %s, '
                           'stamped %.3f): %s' % (
                               topic, age, max_age_s, msg.width, msg.height, msg.encoding,
                               Time.from_msg(msg.header.stamp).nanoseconds * 1e-9,
                               self._diagnosis()))
+        older = [other for other, at in kept[:-1]
+                 if (other.width, other.height, other.encoding) == (
+                     msg.width, msg.height, msg.encoding)
+                 and (now - at).nanoseconds * 1e-9 <= max_age_s]
         try:
-            return StampedImage(to_rgb(msg), msg.header)
+            return StampedImage(still_mean([to_rgb(other) for other in older + [msg]]),
+                                msg.header)
         except ValueError as error:
             raise NoImage(str(error)) from None
 
