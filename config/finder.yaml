@@ -16,6 +16,7 @@ finder:
     track_window_views: 1    # with this many of the model's mirrored views (fewer: faster)
     track_full_search_s: 2.0 # and the whole view this often (and when the window loses it)
     max_image_age_s: 2.0
+    still_frames: 3          # find (not track) sees the mean of the newest 3 frames where they agree (less noise); 1: the newest
     table_view: true         # with a calibration: the model sees a top-down view of the table
     calibration_file: ''     # empty: the calibration node's, $ROS_HOME/pointing_teach/calibration.yaml
     object_size_mm: 16.25    # typical object size: the view shows it at the model's trained 26 px

@@ -11,6 +11,7 @@ localizer:
     label: ''                # id of the next taught object; empty: object-1, object-2, ...
     exemplar_crop_px: 48     # side of the exemplar crop stored with each object
     max_image_age_s: 2.0     # teach refuses a latest image older than this
+    still_frames: 3          # teach sees the mean of the newest 3 frames where they agree (less noise); 1: the newest
     table_view: true         # with a calibration: the model sees a top-down view of the table
     calibration_file: ''     # empty: the calibration node's, $ROS_HOME/pointing_teach/calibration.yaml
     object_size_mm: 16.25    # typical object size: the view shows it at the model's trained 26 px

@@ -68,7 +68,7 @@ def test_benchmark_tables_prints_the_shares_and_writes_the_rounds(tmp_path, caps
                  '--max-attention-elsewhere', '0.45', '--hand-reach', '30', '100']) == 0
     out = capsys.readouterr().out
     assert 'tables benchmark: 2 rounds on new realistic tables (train split, seeds 0-1), ' \
-           "12 turns, light matched, answer the object's middle" in out
+           "12 turns, 3 still frames, light matched, answer the object's middle" in out
     assert 'cpu ' in out and 'hand accepted' in out and 'picked the taught object' in out
     assert "or an object out of the hand's reach (30-100 px)" in out
     report = json.loads(path.read_text())
@@ -78,6 +78,14 @@ def test_benchmark_tables_prints_the_shares_and_writes_the_rounds(tmp_path, caps
     for r in report['rounds']:
         assert r['taught'] == (r['hand_seen'] and r['attention_elsewhere'] <= 0.45
                                and 30 <= r['hand_distance'] <= 100)
+    # One frame of the same scenes has more noise: the scores move.
+    single = tmp_path / 'single.json'
+    assert main(['tables', '--rounds', '2', '--precision', 'float32', '--json', str(single),
+                 '--max-attention-elsewhere', '0.45', '--hand-reach', '30', '100',
+                 '--still-frames', '1']) == 0
+    assert '12 turns, 1 still frames' in capsys.readouterr().out
+    one = json.loads(single.read_text())['rounds']
+    assert [r['hand_score'] for r in one] != [r['hand_score'] for r in report['rounds']]
 
 
 def test_benchmark_tables_chooses_the_pointing_tests_with_them_off(tmp_path, capsys):
@@ -136,6 +144,8 @@ def test_benchmark_tables_points_again_after_each_teach_out_of_an_unreachable_re
 
 def test_benchmark_tables_refuses_no_rounds(capsys):
     assert main(['tables', '--rounds', '0']) == 2
-    assert '--rounds must be at least 1' in capsys.readouterr().err
+    assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
+    assert main(['tables', '--still-frames', '0']) == 2
+    assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
     assert main(['tables', '--max-attention-elsewhere', '1.5']) == 2
     assert 'a share of the attention, from 0 to 1, not 1.5' in capsys.readouterr().err

@@ -145,6 +145,43 @@ def test_a_stale_image_says_what_arrived_when_and_from_whom(node, spin_until):
     assert 'best-effort publisher loses a whole frame' in message
 
 
+def test_the_newest_frames_are_averaged_where_they_agree_and_frames_since_counted(
+        node, spin_until):
+    latest = LatestImage(node)
+    camera = node.create_publisher(Image, 'image_raw', _qos(RELIABLE))
+    assert spin_until(lambda: latest.reliability == RELIABLE, timeout=10.0)
+    since = node.get_clock().now()
+    levels = [200, 10, 12, 14, 18]  # a 40x30 frame first, then 40x20 ones
+    for index, level in enumerate(levels):
+        frame = array_to_image(np.full((30 if index == 0 else 20, 40, 3), level, np.uint8),
+                               'rgb8')
+        frame.header.stamp = node.get_clock().now().to_msg()
+        camera.publish(frame)
+        assert spin_until(lambda: latest.frames_received == index + 1, timeout=10.0)
+    assert latest.frames_since(since) == len(levels)
+    assert latest.get(60.0).rgb[0, 0, 0] == 18
+    assert latest.get(60.0, frames=3).rgb[0, 0, 0] == 15  # (12 + 14 + 18) / 3, rounded
+    # The 40x30 frame is left out, not averaged into a 40x20 one.
+    assert latest.get(60.0, frames=8).rgb[0, 0, 0] == 14  # (10 + 12 + 14 + 18) / 4, rounded
+    assert latest.get(60.0, frames=8).rgb.shape == (20, 40, 3)
+
+
+def test_teach_sees_the_mean_of_still_frames_newest_frame(
+        ros_context, executor, spin_until, tiny_model, tmp_path, node):
+    localizer = LocalizerNode(model=tiny_model, context=ros_context, parameter_overrides=[
+        Parameter('library_dir', value=str(tmp_path / 'objects'))])
+    executor.add_node(localizer)
+    camera = node.create_publisher(Image, 'image_raw', _qos(RELIABLE))
+    assert spin_until(lambda: localizer.latest.reliability == RELIABLE, timeout=10.0)
+    for index, level in enumerate([100, 110, 120, 130]):
+        camera.publish(array_to_image(np.full((160, 200, 3), level, np.uint8), 'rgb8'))
+        assert spin_until(lambda: localizer.latest.frames_received == index + 1, timeout=10.0)
+    assert localizer.latest_image().rgb[0, 0, 0] == 120  # still_frames 3: 110, 120, 130
+    localizer.set_parameters([Parameter('still_frames', value=1)])
+    assert localizer.latest_image().rgb[0, 0, 0] == 130
+    assert localizer.latest_image(frames=4).rgb[0, 0, 0] == 115
+
+
 def test_jpeg_round_trip_and_format_string():
     rgb = np.zeros((20, 30, 3), np.uint8)
     rgb[..., 0] = 200  # red

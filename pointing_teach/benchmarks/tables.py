@@ -20,7 +20,8 @@ realistic world for every round (table, layout, light; the camera and lens of ``
 realistic defaults, with its true calibration) and does what the localizer and the finder do on
 their table view, as ``cell --world realistic`` sets them up: a hand points at an object,
 teach (with its hand test), the person shuffles the table (new light, new places and turns, new
-distractors), find (with the finder's light matching unless ``--no-match-light``). A round
+distractors), find (with the finder's light matching unless ``--no-match-light``); both see the
+mean of the still scene's frames, as the nodes' ``still_frames``. A round
 picks the taught object when teach accepts the hand and find answers within half the object's
 size of its centre, where the simulated suction cup takes it. It runs on the training split's
 objects and hands by default: choose settings there, and look at ``--split test`` rarely.
@@ -42,6 +43,7 @@ from pointing_teach.object_centre import answer_pixel
 from pointing_teach.relight import frame_light, relit_view
 from pointing_teach.sim.camera import Mount, VirtualCamera
 from pointing_teach.sim.world import Realism, REALISTIC_MODEL_VIEW, SimWorld
+from pointing_teach.still_frames import DEFAULT_STILL_FRAMES, still_mean
 from pointing_teach.table_view import TableView, view_scale
 from pointing_teach.vision import assets
 from pointing_teach.vision.assets import AssetError
@@ -95,6 +97,7 @@ class Settings:
     hand_reach_px: Tuple[float, float] = NO_REACH_TEST
     centre_on_object: bool = True
     repoint: int = 0
+    still_frames: int = DEFAULT_STILL_FRAMES
 
 
 def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
@@ -107,7 +110,7 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
                 world.point_again()
             except RuntimeError:  # no other hand placement fits: the refusal stands
                 break
-        frame = world.render()
+        frame = _look(world, settings.still_frames)
         taught = model.teach(view.warp(frame))
         accepted = taught.hand_seen and not pointing_tests.refusal(
             taught, settings.max_attention_elsewhere, settings.hand_reach_px, taught.pixel)
@@ -116,7 +119,7 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
     teach_light, teach_exposure = frame_light(frame), world.light.exposure
     teach_error = _error_mm(view, taught.pixel, world.position_mm(target))
     world.shuffle()
-    frame = world.render()
+    frame = _look(world, settings.still_frames)
     no_hand = model.teach(view.warp(frame)).hand_score
     seen = relit_view(view, frame, teach_light if settings.match_light else None)
     result = model.find(seen, taught.feature)
@@ -128,6 +131,11 @@ def run_round(model: PointingModel, view: TableView, world: SimWorld, seed: int,
                       teach_error, result.found, result.confidence,
                       _error_mm(view, answer, world.position_mm(target)),
                       world.light.exposure / teach_exposure)
+
+
+def _look(world: SimWorld, frames: int) -> np.ndarray:
+    """Return what the nodes see of the still world: the mean of its next ``frames`` frames."""
+    return still_mean([world.render() for _ in range(frames)])
 
 
 def _point(world: SimWorld) -> str:
@@ -244,6 +252,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
                         help='the finder rule of this many turns (default: %(default)s, as the '
                              'realistic cell sets)')
+    parser.add_argument('--still-frames', type=int, default=DEFAULT_STILL_FRAMES,
+                        help='teach and find see the mean of this many frames of the still '
+                             "scene, as the nodes' still_frames (default: %(default)s)")
     parser.add_argument('--repoint', type=int, default=1,
                         help='when a teach is refused, the hand points again (at the same '
                              'object, placed anew) up to this often a round, as in the demo '
@@ -266,9 +277,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print what the rounds measured."""
-    if args.rounds < 1 or args.repoint < 0:
-        sys.stderr.write('benchmark tables: error: --rounds must be at least 1 and --repoint '
-                         'at least 0\n')
+    if args.rounds < 1 or args.repoint < 0 or args.still_frames < 1:
+        sys.stderr.write('benchmark tables: error: --rounds and --still-frames must be at '
+                         'least 1 and --repoint at least 0\n')
         return 2
     if args.write and not (args.choose_pointing_tests and args.weights):
         sys.stderr.write('benchmark tables: error: --write stores the pointing tests that '
@@ -297,7 +308,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write('benchmark tables: error: %s\n' % error)
         return 2
     camera, view, realism = realistic_setup(model)
-    settings = Settings(args.match_light, most, reach, args.centre_on_object, args.repoint)
+    settings = Settings(args.match_light, most, reach, args.centre_on_object, args.repoint,
+                        args.still_frames)
     rounds = []
     for index in range(args.rounds):
         seed = 1000 * args.seed + index
@@ -306,8 +318,9 @@ def run(args: argparse.Namespace) -> int:
     figures = summary(rounds, model.hand_threshold)
     first = 1000 * args.seed
     print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %d '
-          'turns, light %s, answer %s' % (
+          'turns, %d still frames, light %s, answer %s' % (
               len(rounds), args.split, first, first + len(rounds) - 1, model.rule.turns,
+              args.still_frames,
               'matched' if args.match_light else 'not matched',
               "the object's middle" if args.centre_on_object else "the model's peak"))
     print('cpu %s, model %s %s' % (cpu_model(), model.weights_sha256[:12], model.precision))

@@ -57,6 +57,7 @@ from pointing_teach.nodes.runtime import (configure_middleware, InlineMultiThrea
 from pointing_teach.nodes.trigger_client import (call_trigger, READY_TIMEOUT_S, ShutDown,
                                                  shutdown_raises_shut_down)
 from pointing_teach.process_group import describe_status, GroupError, ProcessGroup
+from pointing_teach.still_frames import DEFAULT_STILL_FRAMES
 
 SERVICE_TIMEOUT_S = 120.0
 # What a node started in a process of its own must offer before the demo goes on.
@@ -158,6 +159,7 @@ class Demo:
         # The nodes in this process that work on "the latest image".
         self.viewers = [by_name[name] for name in ('localizer', 'finder', 'calibration')
                         if name in by_name]
+        self._frames_apart = max([_still_frames(overrides[name]) for name in apart], default=0)
         self.client = rclpy.create_node('demo')
         self.executor = InlineMultiThreadedExecutor(num_threads=8)
         for node in self.nodes + [self.client]:
@@ -220,18 +222,20 @@ class Demo:
         return call_trigger(self.client, name, data, SERVICE_TIMEOUT_S)
 
     def fresh_frame(self) -> None:
-        """Wait until every node that uses the latest image holds a frame rendered after now.
+        """Wait until every node that uses the latest image holds frames rendered after now.
 
-        sim_cell stamps a frame when it reads the world, so a later stamp shows every change
-        made before this call. A node in a process of its own is sent each frame as this one
-        is: by the second frame here it holds the first.
+        As many as it looks at (``still_frames``): the person holds still that long. sim_cell
+        stamps a frame when it reads the world, so a later stamp shows every change made before
+        this call. A node in a process of its own is sent each frame as this one is: by the
+        (N + 1)-th frame here it holds the N-th.
         """
         since = self.sim.get_clock().now()
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
-            if all(node.latest.stamp is not None and node.latest.stamp >= since
+            if all(node.latest.frames_since(since) >= getattr(node, 'still_frames', 1)
                    for node in self.viewers) and (not self.apart.children or sum(
-                       stamp >= since for stamp in list(self._frame_stamps)) >= 2):
+                        stamp >= since for stamp in list(self._frame_stamps))
+                        > self._frames_apart):
                 return
             if not self.client.context.ok():
                 raise ShutDown('waiting for a new frame')
@@ -343,6 +347,12 @@ class Demo:
             result.note = response.message if not response.success else (
                 'picked %s instead' % short_name(result.picked or 'nothing'))
         return result
+
+
+def _still_frames(parameters: List[Parameter]) -> int:
+    """Return the ``still_frames`` a node started with ``parameters`` looks at."""
+    return next((int(parameter.value) for parameter in parameters
+                 if parameter.name == 'still_frames'), DEFAULT_STILL_FRAMES)
 
 
 def short_name(name: str) -> str:

@@ -218,7 +218,7 @@ class FinderNode(ModelNode):
         start = time.perf_counter()
         try:
             target = self._target()
-            image = self.latest_image()
+            image = self.latest_image(frames=1)  # the object may move
         except (LibraryError, ValueError, NoImage) as error:
             self._set_state('paused', '', 'paused: %s' % error)
             return

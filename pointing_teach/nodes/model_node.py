@@ -33,11 +33,13 @@ import torch
 from pointing_teach.library import default_library_dir, LibraryError, ObjectLibrary
 from pointing_teach.nodes.guard import GuardedNode
 from pointing_teach.nodes.image_publisher import ImagePublisher
-from pointing_teach.nodes.latest_image import LatestImage, NoImage, StampedImage
+from pointing_teach.nodes.latest_image import LatestImage, MAX_STILL_FRAMES, NoImage, \
+    StampedImage
 from pointing_teach.nodes.parameters import declare_parameters, ParameterTable
 from pointing_teach.nodes.runtime import StartupError
 from pointing_teach.robot.calibration import Calibration, CalibrationError, \
     default_calibration_path
+from pointing_teach.still_frames import DEFAULT_STILL_FRAMES
 from pointing_teach.table_view import DEFAULT_MAX_SIDE_PX, RawView, TableView, View, view_scale
 from pointing_teach.vision.devices import DEFAULT_DEVICE, describe
 from pointing_teach.vision.inference import check_image, ImageTooSmall, PointingModel
@@ -66,6 +68,13 @@ MODEL_PARAMETERS: ParameterTable = {
                     'ROS_HOME defaulting to ~/.ros)', READ_ONLY),
     'max_image_age_s': (2.0, 'A latest image older than this (seconds since it arrived) is '
                         'refused', {}),
+    'still_frames': (DEFAULT_STILL_FRAMES, 'Teach and find look at the mean of this many of '
+                     'the newest frames, pixel by pixel where they agree: a still scene keeps '
+                     'one over the square root of their number of the sensor noise, what moved '
+                     "keeps the newest frame's pixels (1: the newest frame alone; tracking "
+                     'always uses it)', {
+                         'integer_range': [IntegerRange(from_value=1,
+                                                        to_value=MAX_STILL_FRAMES)]}),
     'table_view': (True, 'With a calibration, run the model on a top-down view of the table at '
                    'its trained scale; false: on the raw camera frame', {}),
     'calibration_file': ('', 'The camera-to-robot calibration the table view is made from '
@@ -134,9 +143,18 @@ class ModelNode(GuardedNode):
         """The current ``max_image_age_s`` parameter."""
         return float(self.get_parameter('max_image_age_s').value)
 
-    def latest_image(self) -> StampedImage:
-        """Return the latest image if the model can take it, else raise NoImage saying why."""
-        image = self.latest.get(self.max_image_age_s)
+    @property
+    def still_frames(self) -> int:
+        """The current ``still_frames`` parameter."""
+        return int(self.get_parameter('still_frames').value)
+
+    def latest_image(self, frames: Optional[int] = None) -> StampedImage:
+        """Return the latest image if the model can take it, else raise NoImage saying why.
+
+        The mean of the newest ``frames`` where they agree (default: ``still_frames``).
+        """
+        image = self.latest.get(self.max_image_age_s,
+                                self.still_frames if frames is None else frames)
         try:
             check_image(image.rgb)
         except ImageTooSmall as error:
