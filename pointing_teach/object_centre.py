@@ -30,9 +30,10 @@ import numpy as np
 
 # A pixel is the object's where its colour lies farther from the table's (RGB distance, grey
 # levels) than this, and than NOISE_FACTOR times the rim's own noise (the median distance of the
-# window's rim from its median colour). Chosen on training-split tables (docs/vision.md).
+# window's rim from its median colour). Both chosen on training-split tables (docs/vision.md):
+# a larger factor loses an object's pale parts on a grainy table.
 MIN_CONTRAST = 18.0
-NOISE_FACTOR = 4.0
+NOISE_FACTOR = 2.5
 # Pixels of a gap that still count as one object (emoji have outlines and separate parts).
 BRIDGE_PX = 2
 # The segmented object must cover at least this share of the largest object's square: less is

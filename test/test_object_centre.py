@@ -56,6 +56,19 @@ def test_the_centre_of_a_bent_object_is_its_pixels_centroid_not_the_peak_on_one_
     assert answer_pixel(rgb, peak, SIZE_PX, centre=False) == peak  # centre_on_object off
 
 
+def test_a_pale_part_on_a_grainy_table_counts_as_the_object_s():
+    rows, cols = np.mgrid[0:120, 0:160]
+    rgb = np.stack([20 + 0.1 * cols, 60 + 0.2 * rows, 100 + 0.05 * cols], axis=2)
+    rgb = rgb + np.random.default_rng(2).normal(0, 13, rgb.shape)
+    whole = np.zeros(rgb.shape[:2], bool)
+    whole[40:64, 60:84] = True
+    rgb[40:64, 60:72] += (120, 60, -60)  # the bright half
+    rgb[40:64, 72:84] += (14, 13, 10)  # the pale half: about 23 grey levels off the table
+    centre = object_centre(np.clip(rgb, 0, 255).astype(np.uint8), (65.5, 50.5), SIZE_PX)
+    assert centre is not None
+    assert np.hypot(*(np.array(centre) - centroid(whole))) < 2.5  # 5.7 px with the bright half
+
+
 def test_a_peak_just_beside_the_object_still_gives_its_centre():
     rng = np.random.default_rng(1)
     rgb = table(rng)
