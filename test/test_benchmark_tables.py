@@ -126,6 +126,14 @@ def test_benchmark_tables_write_needs_the_choice_and_a_weights_file(argv, capsys
     assert 'error: --write stores the pointing tests' in capsys.readouterr().err
 
 
+def test_benchmark_tables_hand_threshold_overrides_the_weights_files(capsys):
+    assert main(['tables', '--rounds', '1', '--hand-threshold', '1e9', '--repoint', '0']) == 0
+    out = capsys.readouterr().out
+    assert 'hand accepted 0.0 % (threshold 1000000000.0)' in out
+    assert 'search scenes without a hand refused 100.0 %' in out
+    assert 'taught on the target 0.0 % of rounds' in out
+
+
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):
     assert main(['tables', '--rounds', '1', '--max-attention-elsewhere', '0']) == 0
     assert 'taught on the target 0.0 % of rounds' in capsys.readouterr().out
@@ -147,5 +155,7 @@ def test_benchmark_tables_refuses_no_rounds(capsys):
     assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
     assert main(['tables', '--still-frames', '0']) == 2
     assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
+    assert main(['tables', '--hand-threshold', 'nan']) == 2
+    assert '--hand-threshold must be a number, not nan' in capsys.readouterr().err
     assert main(['tables', '--max-attention-elsewhere', '1.5']) == 2
     assert 'a share of the attention, from 0 to 1, not 1.5' in capsys.readouterr().err

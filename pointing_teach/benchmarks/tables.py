@@ -240,6 +240,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="turn the finder's match_light off")
     parser.add_argument('--no-centre-on-object', dest='centre_on_object', action='store_false',
                         help="turn the finder's centre_on_object off: answer the model's peak")
+    parser.add_argument('--hand-threshold', type=float,
+                        help="the localizer's parameter of that name: the hand score a teach "
+                             "needs (default: the weights file's, as the localizer)")
     parser.add_argument('--max-attention-elsewhere', type=float,
                         help="the localizer's parameter of that name: teach refuses more of its "
                              "attention off the object found (default: the weights file's, as "
@@ -281,6 +284,10 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write('benchmark tables: error: --rounds and --still-frames must be at '
                          'least 1 and --repoint at least 0\n')
         return 2
+    if args.hand_threshold is not None and not math.isfinite(args.hand_threshold):
+        sys.stderr.write('benchmark tables: error: --hand-threshold must be a number, not %s\n'
+                         % args.hand_threshold)
+        return 2
     if args.write and not (args.choose_pointing_tests and args.weights):
         sys.stderr.write('benchmark tables: error: --write stores the pointing tests that '
                          '--choose-pointing-tests chooses in the file --weights names: give '
@@ -297,6 +304,8 @@ def run(args: argparse.Namespace) -> int:
     except (AssetError, WeightsError, ValueError) as error:
         sys.stderr.write('benchmark tables: error: %s\n' % error)
         return 1
+    if args.hand_threshold is not None:
+        model.hand_threshold = args.hand_threshold
     most = (model.max_attention_elsewhere if args.max_attention_elsewhere is None
             else args.max_attention_elsewhere)
     reach = model.hand_reach_px if args.hand_reach is None else tuple(args.hand_reach)
