@@ -31,7 +31,8 @@ from sensor_msgs.msg import CompressedImage, Image
 from pointing_teach.nodes.camera_node import CameraNode
 from pointing_teach.nodes.image_codec import array_to_image, image_to_array
 from pointing_teach.nodes.image_publisher import decode_compressed, to_compressed
-from pointing_teach.nodes.latest_image import LatestImage, matching_reliability, NoImage
+from pointing_teach.nodes.latest_image import (LatestImage, matching_reliability, MAX_STILL_FRAMES,
+                                               NoImage)
 from pointing_teach.nodes.localizer_node import LocalizerNode
 
 RELIABLE, BEST_EFFORT = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
@@ -180,6 +181,10 @@ def test_teach_sees_the_mean_of_still_frames_newest_frame(
     localizer.set_parameters([Parameter('still_frames', value=1)])
     assert localizer.latest_image().rgb[0, 0, 0] == 130
     assert localizer.latest_image(frames=4).rgb[0, 0, 0] == 115
+    for outside in (0, MAX_STILL_FRAMES + 1):
+        assert not localizer.set_parameters(
+            [Parameter('still_frames', value=outside)])[0].successful
+    assert localizer.still_frames == 1
 
 
 def test_jpeg_round_trip_and_format_string():
