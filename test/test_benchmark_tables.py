@@ -134,6 +134,12 @@ def test_benchmark_tables_hand_threshold_overrides_the_weights_files(capsys):
     assert 'taught on the target 0.0 % of rounds' in out
 
 
+def test_benchmark_tables_turns_0_is_the_weights_files_first_rule(capsys):
+    # As the nodes' turns parameter and benchmark track read it; the shipped file's first is 1.
+    assert main(['tables', '--rounds', '1', '--turns', '0']) == 0
+    assert ', 1 turns, ' in capsys.readouterr().out
+
+
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):
     assert main(['tables', '--rounds', '1', '--max-attention-elsewhere', '0']) == 0
     assert 'taught on the target 0.0 % of rounds' in capsys.readouterr().out
@@ -155,6 +161,8 @@ def test_benchmark_tables_refuses_no_rounds(capsys):
     assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
     assert main(['tables', '--still-frames', '0']) == 2
     assert '--rounds and --still-frames must be at least 1' in capsys.readouterr().err
+    assert main(['tables', '--turns', '-1']) == 2
+    assert '--repoint and --turns at least 0' in capsys.readouterr().err
     assert main(['tables', '--hand-threshold', 'nan']) == 2
     assert '--hand-threshold must be a number, not nan' in capsys.readouterr().err
     assert main(['tables', '--max-attention-elsewhere', '1.5']) == 2

@@ -254,7 +254,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--weights', help='weights file (default: the shipped weights)')
     parser.add_argument('--turns', type=int, default=REALISTIC_MODEL_VIEW.turns,
                         help='the finder rule of this many turns (default: %(default)s, as the '
-                             'realistic cell sets)')
+                             "realistic cell sets; 0: the weights file's first rule, as the "
+                             "nodes' turns)")
     parser.add_argument('--still-frames', type=int, default=DEFAULT_STILL_FRAMES,
                         help='teach and find see the mean of this many frames of the still '
                              "scene, as the nodes' still_frames (default: %(default)s)")
@@ -280,9 +281,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print what the rounds measured."""
-    if args.rounds < 1 or args.repoint < 0 or args.still_frames < 1:
+    if args.rounds < 1 or args.repoint < 0 or args.still_frames < 1 or args.turns < 0:
         sys.stderr.write('benchmark tables: error: --rounds and --still-frames must be at '
-                         'least 1 and --repoint at least 0\n')
+                         'least 1, --repoint and --turns at least 0\n')
         return 2
     if args.hand_threshold is not None and not math.isfinite(args.hand_threshold):
         sys.stderr.write('benchmark tables: error: --hand-threshold must be a number, not %s\n'
@@ -298,7 +299,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.json:
             json_report.prepare(args.json)
-        model = PointingModel.load(args.weights, precision=args.precision, turns=args.turns)
+        model = PointingModel.load(args.weights, precision=args.precision,
+                                   turns=args.turns or None)
         objects, hands = assets.load_object_sprites(args.split), assets.load_hand_sprites(
             args.split)
     except (AssetError, WeightsError, ValueError) as error:
