@@ -137,7 +137,7 @@ def test_benchmark_tables_hand_threshold_overrides_the_weights_files(capsys):
 def test_benchmark_tables_turns_0_is_the_weights_files_first_rule(capsys):
     # As the nodes' turns parameter and benchmark track read it; the shipped file's first is 1.
     assert main(['tables', '--rounds', '1', '--turns', '0']) == 0
-    assert ', 1 turns, ' in capsys.readouterr().out
+    assert ', 1 turn, ' in capsys.readouterr().out
 
 
 def test_benchmark_tables_refuses_every_teach_at_no_attention_elsewhere(capsys):

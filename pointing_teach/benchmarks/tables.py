@@ -328,9 +328,9 @@ def run(args: argparse.Namespace) -> int:
         rounds.append(run_round(model, view, world, seed, settings))
     figures = summary(rounds, model.hand_threshold)
     first = 1000 * args.seed
-    print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %d '
-          'turns, %d still frames, light %s, answer %s' % (
-              len(rounds), args.split, first, first + len(rounds) - 1, model.rule.turns,
+    print('tables benchmark: %d rounds on new realistic tables (%s split, seeds %d-%d), %s, '
+          '%d still frames, light %s, answer %s' % (
+              len(rounds), args.split, first, first + len(rounds) - 1, model.rule.describe_bank(),
               args.still_frames,
               'matched' if args.match_light else 'not matched',
               "the object's middle" if args.centre_on_object else "the model's peak"))
